@@ -1,0 +1,42 @@
+"""Interior distances from the IRBF centres, behind one interface.
+
+``make_interior_distance(name, V, F, centers, grid)`` returns an object ``d`` with
+``d(points) -> (n, m)`` distances from each of the ``m`` centres to each point, and
+``d.name``. Methods register themselves in :data:`DISTANCE_METHODS`.
+"""
+from __future__ import annotations
+
+from ..errors import IRBFError
+from .euclidean import EuclideanDistance
+
+DISTANCE_METHODS = {
+    "euclidean": EuclideanDistance,
+}
+
+
+def make_interior_distance(name, V, F, centers, grid=None, progress=None, **options):
+    """Build the interior distance ``name`` for centres ``centers`` (m, 3) of the shape (V, F).
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`DISTANCE_METHODS`.
+    V : (n, 3) float64 array
+        Surface vertices in the unit frame.
+    F : (f, 3) int64 array
+    centers : (m, 3) float64 array
+    grid : InteriorGrid or None
+        The voxel interior, for methods that work in the volume.
+    progress : callable or None
+        ``progress(fraction)`` during precomputation.
+
+    Returns
+    -------
+    callable
+        ``d(points (n, 3)) -> (n, m) float64``.
+    """
+    try:
+        cls = DISTANCE_METHODS[name]
+    except KeyError:
+        raise IRBFError(f"unknown distance '{name}' (use one of: {', '.join(DISTANCE_METHODS)})") from None
+    return cls(V, F, centers, grid=grid, progress=progress, **options)

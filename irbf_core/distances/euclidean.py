@@ -1,0 +1,28 @@
+"""Euclidean distance: the baseline, blind to the shape's interior."""
+from __future__ import annotations
+
+import numpy as np
+
+
+class EuclideanDistance:
+    """``d(p, c) = ||p - c||``.
+
+    Parameters
+    ----------
+    V, F, grid, progress
+        Unused; accepted so every method has the same constructor.
+    centers : (m, 3) float64 array
+    """
+
+    name = "euclidean"
+
+    def __init__(self, V, F, centers, grid=None, progress=None):
+        self.centers = np.asarray(centers, dtype=np.float64)
+
+    def __call__(self, points):
+        """Distances (n, m) from every centre to ``points`` (n, 3)."""
+        P = np.asarray(points, dtype=np.float64)
+        # |p|^2 - 2 p.c + |c|^2 with one matrix product: several times faster than cdist here.
+        d2 = (np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ self.centers.T
+              + np.einsum("ij,ij->i", self.centers, self.centers)[None, :])
+        return np.sqrt(np.maximum(d2, 0.0))

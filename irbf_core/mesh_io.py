@@ -1,0 +1,157 @@
+"""Reading, validating and writing triangle meshes.
+
+Loading goes through trimesh with ``process=False`` so that the vertex count and order of the
+file are kept: a posed mesh written back lines up vertex for vertex with its input.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import IRBFError
+
+#: Extensions we read and write, by trimesh's file type names.
+MESH_EXTENSIONS = ("obj", "ply", "off", "stl", "glb")
+
+
+def _extension(path: Path) -> str:
+    return path.suffix.lower().lstrip(".")
+
+
+def load_mesh(path):
+    """Read a triangle mesh from disk and validate it.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        OBJ, PLY, OFF, STL or GLB file. Multi-object files (GLB scenes) are merged.
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+        Vertex positions, in the file's order.
+    F : (f, 3) int64 array
+        Triangle indices into ``V``.
+
+    Raises
+    ------
+    IRBFError
+        One line naming the file and the problem: missing, unreadable, unsupported extension, no
+        triangles, non-finite coordinates or out-of-range indices.
+
+    Examples
+    --------
+    >>> V, F = load_mesh("assets/octopus.obj")  # doctest: +SKIP
+    """
+    import trimesh
+
+    path = Path(path)
+    if not path.exists():
+        raise IRBFError(f"{path}: no such file")
+    if path.is_dir():
+        raise IRBFError(f"{path}: is a folder, not a mesh file")
+    ext = _extension(path)
+    if ext not in MESH_EXTENSIONS:
+        raise IRBFError(f"{path}: unsupported extension '.{ext}' (use one of: "
+                        + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
+    if path.stat().st_size == 0:
+        raise IRBFError(f"{path}: file is empty")
+    try:
+        loaded = trimesh.load(str(path), file_type=ext, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types for malformed files
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise IRBFError(f"{path}: cannot be read as .{ext} ({reason[:160]})") from None
+    V = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
+    F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    return validate_mesh(V, F, name=str(path))
+
+
+def validate_mesh(V, F, name="mesh"):
+    """Check a mesh for the problems that would break the pipeline.
+
+    Parameters
+    ----------
+    V : (n, 3) array_like
+    F : (f, 3) array_like of int
+    name : str
+        Used in error messages (usually the file path).
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+    F : (f', 3) int64 array
+        ``F`` without degenerate faces (a repeated index); order of the rest kept.
+    """
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.asarray(F)
+    if V.ndim != 2 or V.shape[1] != 3 or V.shape[0] == 0:
+        raise IRBFError(f"{name}: no vertices (expected an n x 3 array of positions)")
+    if F.size == 0:
+        raise IRBFError(f"{name}: {V.shape[0]} vertices but no triangles; irbf needs a surface")
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise IRBFError(f"{name}: faces must be triangles (got shape {F.shape})")
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        raise IRBFError(f"{name}: {int(bad.sum())} vertices have NaN or infinite coordinates "
+                        f"(first is vertex {int(np.flatnonzero(bad)[0])})")
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    if F.min() < 0 or F.max() >= V.shape[0]:
+        raise IRBFError(f"{name}: face indices out of range (found {int(F.min())}..{int(F.max())} "
+                        f"for {V.shape[0]} vertices)")
+    degenerate = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
+    F = F[~degenerate]
+    if F.shape[0] == 0:
+        raise IRBFError(f"{name}: every triangle is degenerate (repeats a vertex)")
+    extent = V.max(axis=0) - V.min(axis=0)
+    if not np.linalg.norm(extent) > 0:
+        raise IRBFError(f"{name}: all vertices coincide; the shape has no size")
+    return V, F
+
+
+def save_mesh(path, V, F, overwrite=True):
+    """Write a triangle mesh atomically (temporary file in the same folder, then rename).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        Format chosen by extension: OBJ, PLY, OFF, STL or GLB.
+    V : (n, 3) array_like
+    F : (f, 3) array_like of int
+    overwrite : bool
+        When False an existing file is an error, so an input mesh is never replaced silently.
+    """
+    import trimesh
+
+    path = Path(path)
+    ext = _extension(path)
+    if ext not in MESH_EXTENSIONS:
+        raise IRBFError(f"{path}: cannot write '.{ext}' (use one of: "
+                        + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
+    if path.exists() and not overwrite:
+        raise IRBFError(f"{path}: exists already; choose another name or allow overwriting")
+    mesh = trimesh.Trimesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64),
+                           process=False)
+    data = mesh.export(file_type=ext)
+    atomic_write(path, data.encode() if isinstance(data, str) else data)
+
+
+def atomic_write(path, data: bytes):
+    """Write ``data`` to ``path`` so that a crash leaves either the old file or the new one."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise IRBFError(f"{path}: folder {folder} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix="." + path.name + ".", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

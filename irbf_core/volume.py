@@ -1,0 +1,137 @@
+"""The interior of a shape as a voxel grid.
+
+"Inside" comes from generalised winding numbers, so meshes with holes, several parts or the
+wrong orientation still get a solid interior. A surface that encloses no volume (an open height
+field such as the survey's bumpy plane) is given a thin shell instead.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+
+@dataclass
+class InteriorGrid:
+    """Voxel grid over the shape's bounding box with the interior marked.
+
+    Attributes
+    ----------
+    origin : (3,) float64 array
+        Centre of voxel (0, 0, 0).
+    spacing : float
+        Edge length of a voxel.
+    inside : (nx, ny, nz) bool array
+        Voxels whose centre is inside the shape (or within the shell).
+    depth : (nx, ny, nz) float64 array
+        Distance from each inside voxel's centre to the nearest outside voxel centre (0 outside).
+    is_shell : bool
+        True when the shape enclosed no volume and ``inside`` is a thickened surface.
+    shell_thickness : float
+        Half-thickness of the shell (0 for solids).
+    """
+
+    origin: np.ndarray
+    spacing: float
+    inside: np.ndarray
+    depth: np.ndarray
+    is_shell: bool = False
+    shell_thickness: float = 0.0
+
+    @property
+    def shape(self):
+        return self.inside.shape
+
+    def voxel_centers(self, ijk):
+        """Positions (k, 3) of voxels with integer indices ``ijk`` (k, 3)."""
+        return self.origin + self.spacing * np.asarray(ijk, dtype=np.float64)
+
+    def inside_indices(self):
+        """Integer indices (k, 3) of the inside voxels, in C order."""
+        return np.argwhere(self.inside)
+
+
+def winding_number_inside(V, F, Q):
+    """Whether points are inside a mesh, by generalised winding number.
+
+    Parameters
+    ----------
+    V : (n, 3) float64 array
+    F : (f, 3) int64 array
+    Q : (q, 3) float64 array
+        Query points.
+
+    Returns
+    -------
+    (q,) bool array
+        ``|w| > 0.5``; the absolute value makes inverted meshes work too.
+    """
+    import igl
+
+    w = igl.fast_winding_number(np.ascontiguousarray(V, dtype=np.float64),
+                                np.ascontiguousarray(F, dtype=np.int64),
+                                np.ascontiguousarray(Q, dtype=np.float64))
+    return np.abs(w) > 0.5
+
+
+def unsigned_distance(V, F, Q, upper_bound=np.inf):
+    """Distance (q,) from points Q (q, 3) to the surface (V, F); capped at ``upper_bound``."""
+    import igl
+
+    S, _, _, _ = igl.signed_distance(np.ascontiguousarray(Q, dtype=np.float64),
+                                     np.ascontiguousarray(V, dtype=np.float64),
+                                     np.ascontiguousarray(F, dtype=np.int64),
+                                     sign_type=igl.SIGNED_DISTANCE_TYPE_UNSIGNED,
+                                     upper_bound=float(upper_bound))
+    return np.minimum(np.abs(S), upper_bound)
+
+
+def surface_area(V, F):
+    """Total triangle area of (V, F)."""
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e2 = V[F[:, 2]] - V[F[:, 0]]
+    return 0.5 * float(np.linalg.norm(np.cross(e1, e2), axis=1).sum())
+
+
+def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio=0.5):
+    """Mark the voxels inside a shape.
+
+    Parameters
+    ----------
+    V : (n, 3) float64 array
+        Vertices, ideally in the unit frame.
+    F : (f, 3) int64 array
+    resolution : int
+        Voxels along the longest side of the bounding box.
+    shell_thickness : float or None
+        Half-thickness of the shell given to a surface without volume. ``None`` picks 1.5 voxels.
+    min_solid_ratio : float
+        The shape counts as having no volume when its inside voxel volume is below
+        ``min_solid_ratio * area * spacing`` (a solid thinner than about one voxel everywhere).
+
+    Returns
+    -------
+    InteriorGrid
+    """
+    V = np.asarray(V, dtype=np.float64)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    spacing = float((hi - lo).max()) / int(resolution)
+    pad = 3
+    shape = np.maximum(np.ceil((hi - lo) / spacing).astype(int), 1) + 2 * pad
+    origin = lo - (shape * spacing - (hi - lo)) / 2 + 0.5 * spacing
+    ijk = np.indices(shape).reshape(3, -1).T
+    Q = origin + spacing * ijk
+    inside = winding_number_inside(V, F, Q).reshape(shape)
+
+    thickness = 0.0
+    is_shell = False
+    solid_volume = inside.sum() * spacing ** 3
+    if solid_volume < min_solid_ratio * surface_area(V, F) * spacing:
+        is_shell = True
+        thickness = 1.5 * spacing if shell_thickness is None else float(shell_thickness)
+        near = unsigned_distance(V, F, Q, upper_bound=2 * thickness).reshape(shape) < thickness
+        inside |= near
+    depth = ndimage.distance_transform_edt(inside) * spacing
+    return InteriorGrid(origin=origin, spacing=spacing, inside=inside, depth=depth,
+                        is_shell=is_shell, shell_thickness=thickness)
