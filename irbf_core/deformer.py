@@ -21,6 +21,7 @@ from .frame import UnitFrame
 from .handles import Handle, check_handles
 from .mesh_io import validate_mesh
 from .progress import Progress
+from .rotations import identity_quaternions
 from .rigidity import rest_edges, sphere_weights, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
 from .solver import CONSTRAINT_MODES, energy, solver_precompute, solver_solve
@@ -117,6 +118,7 @@ class Deformer:
         self._precompute(Progress(progress, [("volume", 2), ("spheres", 2), ("centers", 1),
                                              ("distances", 4), ("basis", 1)]), density)
         self.X = identity_coefficients(self.m)
+        self._quaternions = identity_quaternions(len(self.spheres))
         self.sphere_transforms = np.tile(np.eye(3), (len(self.spheres.radii), 1, 1))
         self._edge_targets = self._rest_edges.copy()
         self.handles = []
@@ -252,7 +254,7 @@ class Deformer:
         iterations = self.params.iterations if iterations is None else iterations
         t = time.perf_counter()
         self.X = solver_solve(data, self._edge_targets, self._targets, self.X, iterations,
-                              energies=energies)
+                              quaternions=self._quaternions, energies=energies)
         self.timings["solve"] = time.perf_counter() - t
         return self.X
 
@@ -263,6 +265,7 @@ class Deformer:
     def reset_pose(self):
         """Back to the identity map (handles keep their transforms until changed)."""
         self.X = identity_coefficients(self.m)
+        self._quaternions = identity_quaternions(len(self.spheres))
 
     # ----------------------------------------------------------------- evaluation
     def vertices(self, dtype=np.float64):

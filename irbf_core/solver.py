@@ -19,6 +19,7 @@ import scipy.linalg
 
 from .basis import AFFINE_ROWS
 from .errors import IRBFError
+from .rotations import fit_rotations_svd, identity_quaternions, local_step
 
 CONSTRAINT_MODES = ("auto", "soft", "hard")
 
@@ -45,6 +46,11 @@ class SolverData:
     constraint_weight : float
     factor : tuple
         Cholesky factor (soft) or LU factor of the KKT matrix (hard).
+    rest_edges : (nb, 3, 3) float64 array
+        ``G @ X_id``, the undeformed edges.
+    rest_points : (nc, 3) float64 array
+        ``B @ X_id``, the constrained points at rest.
+    G32, GtW32 : float32 copies of ``G`` and ``GtW`` for the per-iteration products.
     """
 
     G: np.ndarray
@@ -55,17 +61,14 @@ class SolverData:
     lam: float
     constraint_weight: float
     factor: tuple
+    rest_edges: np.ndarray
+    rest_points: np.ndarray
+    G32: np.ndarray
+    GtW32: np.ndarray
 
     @property
     def K(self):
         return self.G.shape[1]
-
-
-def _gauge_rows(K):
-    """Diagonal weights (K,) of the regularisation: lambda-part flags and affine gauge flags."""
-    affine = np.zeros(K)
-    affine[:AFFINE_ROWS] = 1.0
-    return affine
 
 
 def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", max_hard=None):
@@ -104,7 +107,8 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     nc = B.shape[0]
     w = np.ascontiguousarray(weights, dtype=np.float64).reshape(-1)
     GtW = (G * w[:, None]).T.copy()
-    affine = _gauge_rows(K)
+    affine = np.zeros(K)
+    affine[:AFFINE_ROWS] = 1.0
     H = GtW @ G
     H[np.diag_indices(K)] += lam * (1.0 - affine) + AFFINE_GAUGE * affine
     if max_hard is None:
@@ -129,13 +133,17 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
             factor = scipy.linalg.cho_factor(H, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
             raise IRBFError("the global system is not positive definite; increase lambda") from None
+    nb = w.size // 3
     return SolverData(G=G, weights=w.reshape(-1, 3), GtW=GtW, B=B, mode=mode, lam=float(lam),
-                      constraint_weight=float(constraint_weight), factor=factor)
+                      constraint_weight=float(constraint_weight), factor=factor,
+                      rest_edges=G[:, :3].reshape(nb, 3, 3).copy(),
+                      rest_points=B[:, :3].copy(),
+                      G32=G.astype(np.float32), GtW32=GtW.astype(np.float32))
 
 
 def fit_rotations(deformed, targets, weights):
-    """Batched weighted Procrustes: the rotation of each sphere that best maps its target edges
-    onto its deformed edges.
+    """Batched weighted Procrustes (exact, by SVD): the rotation of each sphere that best maps
+    its target edges onto its deformed edges.
 
     Parameters
     ----------
@@ -150,29 +158,21 @@ def fit_rotations(deformed, targets, weights):
     (nb, 3, 3) float64 array
         ``M_b`` in SO(3) minimising ``sum_i w_ib ||M_b targets[b, i] - deformed[b, i]||^2``.
     """
-    C = np.einsum("bi,bij,bik->bjk", weights, deformed, targets)
-    U, _, Vt = np.linalg.svd(C)
-    R = U @ Vt
-    # A reflection is fixed by flipping the axis of the smallest singular value.
-    flip = np.linalg.det(R) < 0
-    if flip.any():
-        U[flip, :, 2] *= -1.0
-        R[flip] = U[flip] @ Vt[flip]
-    return R
+    return fit_rotations_svd(np.einsum("bi,bij,bik->bjk", weights, deformed, targets))
 
 
 def _constant_rhs(data, Q):
-    K = data.K
-    rhs = np.zeros((K, 3))
-    rhs[:3, :3] = AFFINE_GAUGE * np.eye(3)
+    """Right-hand side terms that do not depend on the rotations, in displacement form."""
+    rhs = np.zeros((data.K, 3))
     if data.mode == "soft" and data.B.shape[0]:
-        rhs += (data.constraint_weight / data.B.shape[0]) * (data.B.T @ Q)
+        rhs += (data.constraint_weight / data.B.shape[0]) * (data.B.T @ (Q - data.rest_points))
     return rhs
 
 
 def _global_step(data, rhs, Q):
     if data.mode == "hard":
-        sol = scipy.linalg.lu_solve(data.factor, np.vstack([rhs, Q]), check_finite=False)
+        sol = scipy.linalg.lu_solve(data.factor, np.vstack([rhs, Q - data.rest_points]),
+                                    check_finite=False)
         return sol[:data.K]
     return scipy.linalg.cho_solve(data.factor, rhs, check_finite=False)
 
@@ -206,7 +206,7 @@ def energy(data, X, targets, Q, R=None):
     return e
 
 
-def solver_solve(data, targets, Q, X0, iterations=10, energies=None):
+def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None):
     """Run local/global iterations from ``X0``.
 
     Parameters
@@ -219,6 +219,9 @@ def solver_solve(data, targets, Q, X0, iterations=10, energies=None):
     X0 : (K, 3) float64 array
         Starting coefficients (warm start: the previous frame's solution).
     iterations : int
+    quaternions : (nb, 4) float64 array or None
+        The spheres' rotations from the last solve (warm start of the local step), updated in
+        place; ``None`` starts from the identity.
     energies : list or None
         When a list, the energy after each iteration is appended (costs one extra local step
         per iteration; for tests and diagnostics).
@@ -232,12 +235,20 @@ def solver_solve(data, targets, Q, X0, iterations=10, energies=None):
     if Q.shape[0] != data.B.shape[0]:
         raise IRBFError(f"{Q.shape[0]} targets for {data.B.shape[0]} constrained points")
     rhs0 = _constant_rhs(data, Q)
-    X = np.array(X0, dtype=np.float64, copy=True)
+    # Displacement form X = X_id + Y: the rest edges E0 = G X_id are exact in float64, so the
+    # float32 products below cost no accuracy at the rest pose and little anywhere else.
+    Y = np.array(X0, dtype=np.float64, copy=True)
+    Y[:3, :3] -= np.eye(3)
+    E0 = data.rest_edges
+    if quaternions is None:
+        quaternions = identity_quaternions(nb)
     for _ in range(int(iterations)):
-        deformed = (data.G @ X).reshape(nb, 3, 3)
-        R = fit_rotations(deformed, targets, data.weights)
-        rotated = np.einsum("bjk,bik->bij", R, targets).reshape(-1, 3)
-        X = _global_step(data, data.GtW @ rotated + rhs0, Q)
+        deformed = E0 + (data.G32 @ Y.astype(np.float32)).reshape(nb, 3, 3)
+        rotated, _ = local_step(deformed, targets, data.weights, quaternions, E0)
+        Y = _global_step(data, data.GtW32 @ rotated.reshape(-1, 3).astype(np.float32) + rhs0, Q)
         if energies is not None:
+            X = Y.copy()
+            X[:3, :3] += np.eye(3)
             energies.append(energy(data, X, targets, Q))
-    return X
+    Y[:3, :3] += np.eye(3)
+    return Y
