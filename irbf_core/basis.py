@@ -38,6 +38,41 @@ def irbf_basis(points, D, h):
     return np.hstack([points, np.ones((n, 1)), normalized_rbf(D, h)])
 
 
+def reduced_rbf_directions(phi_blocks, rank_tol=1e-4):
+    """Orthonormal directions of the RBF coefficients that the map can actually express.
+
+    With a smooth kernel (h of the order of the shape) the normalised inverse multiquadrics are
+    numerically almost dependent: many coefficient combinations change the map by less than
+    rounding, and only ``lambda`` pins them, which leaves the global matrix with a condition
+    number near 1e12. We keep the coefficient directions ``a = W z`` whose effect on the given
+    points has a singular value above ``rank_tol`` times the largest, and orthogonal to the
+    constant vector: constants are the translation ``t`` already, and the minimiser of
+    ``lambda ||a||^2`` has zero-mean ``a`` anyway, so that direction costs nothing to drop.
+
+    Parameters
+    ----------
+    phi_blocks : list of (n_k, m) float arrays
+        Normalised RBF rows at the points that matter (vertices, sphere structure points);
+        each block is weighted by ``1 / n_k`` so that both count.
+    rank_tol : float
+        Relative singular value below which a direction is dropped.
+
+    Returns
+    -------
+    W : (m, r) float64 array
+        Orthonormal columns, each orthogonal to ``ones(m)``.
+    """
+    m = phi_blocks[0].shape[1]
+    gram = np.zeros((m, m))
+    for block in phi_blocks:
+        block = np.asarray(block, dtype=np.float64)
+        centered = block - block.mean(axis=1, keepdims=True)  # = block @ (I - 11^T/m)
+        gram += centered.T @ centered / block.shape[0]
+    values, vectors = np.linalg.eigh(gram)
+    keep = values > (rank_tol ** 2) * values[-1]
+    return vectors[:, keep][:, ::-1].copy()
+
+
 def identity_coefficients(m):
     """Coefficients ``X`` (m + 4, 3) of the identity map."""
     X = np.zeros((m + AFFINE_ROWS, 3))
@@ -54,13 +89,20 @@ def affine_coefficients(T, m):
     return X
 
 
-def evaluate(points, phi, X):
+def evaluate(points, phi, X, exact=True, chunk=65536):
     """Deformed positions ``beta(p) @ X`` (n, 3) from ``points`` (n, 3) and their ``phi`` (n, m).
 
-    The affine part runs in float64; ``phi`` may be float32 (its product then is too), which is
-    what makes the per-frame evaluation of a large mesh memory-bound rather than compute-bound.
+    The affine part always runs in float64. With ``exact=False`` and a float32 ``phi`` the RBF
+    part is one float32 product (half the memory traffic: the per-frame display path, relative
+    error about 1e-7 of the displacement); ``exact=True`` upcasts ``phi`` in chunks so that the
+    result is float64 throughout (the path for saved meshes and error measurements).
     """
     X = np.asarray(X, dtype=np.float64)
     out = np.asarray(points, dtype=np.float64) @ X[:3] + X[3]
-    out += phi @ X[AFFINE_ROWS:].astype(phi.dtype, copy=False)
+    a = X[AFFINE_ROWS:]
+    if not exact or phi.dtype == np.float64:
+        out += phi @ a.astype(phi.dtype, copy=False)
+        return out
+    for s in range(0, phi.shape[0], chunk):
+        out[s:s + chunk] += phi[s:s + chunk].astype(np.float64) @ a
     return out

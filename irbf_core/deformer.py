@@ -14,14 +14,14 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-from .basis import AFFINE_ROWS, evaluate, identity_coefficients, irbf_basis, normalized_rbf
+from .basis import AFFINE_ROWS, evaluate, identity_coefficients, normalized_rbf, reduced_rbf_directions
 from .distances import DISTANCE_METHODS, make_interior_distance
 from .errors import IRBFError
 from .frame import UnitFrame
 from .handles import Handle, check_handles
 from .mesh_io import validate_mesh
 from .progress import Progress
-from .rotations import identity_quaternions
+from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
 from .rigidity import rest_edges, sphere_weights, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
 from .solver import CONSTRAINT_MODES, energy, solver_precompute, solver_solve
@@ -45,9 +45,10 @@ class IRBFParams:
     radius_factor: float = 0.9
     max_overlap: float = 0.5
     min_sphere_radius: float = 0.004
-    max_spheres: int = 1000
-    h: float = 0.05
-    lam: float = 1e-6
+    max_spheres: int = 200
+    h: float = 0.2
+    lam: float = 1e-8
+    rank_tol: float = 1e-5
     weight_power: float = 1.0
     constraint_weight: float = 1e4
     constraint_mode: str = "auto"
@@ -61,7 +62,7 @@ class IRBFParams:
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise IRBFError(f"{name} '{getattr(self, name)}' is not one of: {', '.join(allowed)}")
-        positive = ("n_centers", "grid_resolution", "radius_factor", "max_spheres", "h", "lam",
+        positive = ("n_centers", "grid_resolution", "radius_factor", "max_spheres", "h", "lam", "rank_tol",
                     "constraint_weight")
         for name in positive:
             value = getattr(self, name)
@@ -117,8 +118,9 @@ class Deformer:
         self.timings = {}
         self._precompute(Progress(progress, [("volume", 2), ("spheres", 2), ("centers", 1),
                                              ("distances", 4), ("basis", 1)]), density)
-        self.X = identity_coefficients(self.m)
+        self.X = identity_coefficients(self.rank)
         self._quaternions = identity_quaternions(len(self.spheres))
+        self._cold = True
         self.sphere_transforms = np.tile(np.eye(3), (len(self.spheres.radii), 1, 1))
         self._edge_targets = self._rest_edges.copy()
         self.handles = []
@@ -168,9 +170,25 @@ class Deformer:
         h = self.params.h
         self._D_structure = (D_plus, D_minus)
         self._D_vertices = D_vertices
-        self.G = irbf_basis(plus.reshape(-1, 3), D_plus, h) - irbf_basis(minus.reshape(-1, 3), D_minus, h)
+        phi_plus, phi_minus = normalized_rbf(D_plus, h), normalized_rbf(D_minus, h)
+        phi_vertices = normalized_rbf(D_vertices, h)
+        # Coefficients live in the numerically expressible directions a = W z (see
+        # reduced_rbf_directions); every matrix below is in z.
+        self.rbf_directions = reduced_rbf_directions([phi_vertices, phi_plus, phi_minus],
+                                                     self.params.rank_tol)
+        W = self.rbf_directions
+        edges = (plus - minus).reshape(-1, 3)
+        self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), (phi_plus - phi_minus) @ W])
         # float32 halves the per-frame memory traffic; the affine part stays float64 (exact).
-        self.phi_vertices = normalized_rbf(D_vertices, h, dtype=np.float32)
+        # The display basis, transposed: rows [x, y, z, 1, (phi W)^T] of shape (4 + r, n), float32.
+        # One (3, K) x (K, n) product per frame then gives every vertex (measured 1.6 ms for
+        # the armadillo against 3.2 ms for a row-major product plus a separate affine part).
+        n = self.Vn.shape[0]
+        basis_T = np.empty((AFFINE_ROWS + W.shape[1], n), dtype=np.float32)
+        basis_T[:3] = self.Vn.T
+        basis_T[3] = 1.0
+        basis_T[AFFINE_ROWS:] = (phi_vertices @ W).T
+        self._basis_T = basis_T
         self._rest_edges = rest_edges(self.spheres.radii)
         self.weights = sphere_weights(self.spheres.radii, self.params.weight_power)
 
@@ -178,6 +196,20 @@ class Deformer:
     def m(self):
         """Number of IRBF centres."""
         return self.centers.shape[0]
+
+    @property
+    def phi_vertices(self):
+        """Reduced RBF rows of the vertices, (n, r) float32 (a view of the display basis)."""
+        return self._basis_T[AFFINE_ROWS:].T
+
+    @property
+    def rank(self):
+        """Number of RBF coefficient directions solved for (``<= m - 1``)."""
+        return self.rbf_directions.shape[1]
+
+    def rbf_coefficients(self):
+        """The paper's coefficients ``a_j`` (m, 3) of the current map (``a = W z``)."""
+        return self.rbf_directions @ self.X[AFFINE_ROWS:]
 
     # ----------------------------------------------------------------- parameters
     def set_params(self, **changes):
@@ -187,7 +219,7 @@ class Deformer:
         if heavy:
             raise IRBFError(f"changing {', '.join(heavy)} needs a new Deformer (precomputation)")
         new = replace(self.params, **changes).check()
-        if new.h != self.params.h:
+        if new.h != self.params.h or new.rank_tol != self.params.rank_tol:
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self.params = new
             self._set_basis(*self._D_structure, self._D_vertices, plus, minus)
@@ -249,14 +281,36 @@ class Deformer:
 
     # ----------------------------------------------------------------- solving
     def solve(self, iterations=None, energies=None):
-        """Run local/global iterations from the current coefficients; returns ``X`` (K, 3)."""
+        """Run local/global iterations from the current coefficients; returns ``X`` (K, 3).
+
+        From the rest pose (first solve, or after :meth:`reset_pose`) the spheres' rotations are
+        first seeded from the handles' rotations, blended by inverse squared distance: local/
+        global alone needs hundreds of iterations to discover a large rotation, and a rigid
+        motion of all handles is then exact after the first step.
+        """
         data = self._solver_data()
         iterations = self.params.iterations if iterations is None else iterations
         t = time.perf_counter()
+        cold = self._cold and len(self.handles) > 0
+        if cold:
+            self._quaternions = self._seed_quaternions()
         self.X = solver_solve(data, self._edge_targets, self._targets, self.X, iterations,
-                              quaternions=self._quaternions, energies=energies)
+                              quaternions=self._quaternions, energies=energies,
+                              seed_rotations=cold)
+        self._cold = self._cold and iterations == 0
         self.timings["solve"] = time.perf_counter() - t
         return self.X
+
+    def _seed_quaternions(self):
+        """Per-sphere rotations blended from the handles' rotations (nb, 4)."""
+        q_handles = matrices_to_quaternions(np.array([h.transform[:3, :3] for h in self.handles]))
+        d2 = np.empty((len(self.spheres), len(self.handles)))
+        for k, h in enumerate(self.handles):
+            P = self.Vn[h.vertices[:: max(1, h.vertices.size // 256)]]
+            diff = self.spheres.centers[:, None, :] - P[None]
+            d2[:, k] = np.einsum("bkj,bkj->bk", diff, diff).min(axis=1)
+        w = 1.0 / (d2 + 1e-6)
+        return blend_quaternions(q_handles, w / w.sum(axis=1, keepdims=True))
 
     def energy(self):
         """Energy of the current coefficients (best rotations)."""
@@ -264,15 +318,22 @@ class Deformer:
 
     def reset_pose(self):
         """Back to the identity map (handles keep their transforms until changed)."""
-        self.X = identity_coefficients(self.m)
+        self.X = identity_coefficients(self.rank)
         self._quaternions = identity_quaternions(len(self.spheres))
+        self._cold = True
 
     # ----------------------------------------------------------------- evaluation
-    def vertices(self, dtype=np.float64):
-        """Posed mesh vertices (n, 3) in the user's frame."""
-        U = evaluate(self.Vn, self.phi_vertices, self.X)
-        U = U * self.frame.scale + self.frame.center
-        return U.astype(dtype, copy=False)
+    def vertices(self):
+        """Posed mesh vertices (n, 3) float64 in the user's frame, evaluated in float64."""
+        return self.frame.from_unit(evaluate(self.Vn, self.phi_vertices, self.X, exact=True))
+
+    def display_vertices(self):
+        """Posed mesh vertices (n, 3) float32 for drawing: the per-frame path, one float32
+        product with the frame change folded into the coefficients (relative error about 1e-7
+        of the shape's size)."""
+        X = self.X * self.frame.scale
+        X[3] += self.frame.center
+        return (X.T.astype(np.float32) @ self._basis_T).T
 
     def evaluate(self, points, chunk=200_000):
         """Deform any points (k, 3) of the user's frame (another mesh, a point cloud) with the
@@ -281,7 +342,7 @@ class Deformer:
         out = np.empty_like(P)
         for s in range(0, P.shape[0], chunk):
             part = P[s:s + chunk]
-            phi = normalized_rbf(self.distance(part), self.params.h)
+            phi = normalized_rbf(self.distance(part), self.params.h) @ self.rbf_directions
             out[s:s + chunk] = evaluate(part, phi, self.X)
         return self.frame.from_unit(out)
 

@@ -69,138 +69,147 @@ def _det4(N):
 
 
 @numba.njit(cache=True)
-def _horn_rotations(C, q, R):
-    nb = C.shape[0]
-    N = np.empty((4, 4))
-    N2 = np.empty((4, 4))
-    v = np.empty(4)
-    x = np.empty(4)
-    for b in range(nb):
-        # Horn's notation: S_xy = sum_i a_x b_y = C[y, x].
-        Sxx, Sxy, Sxz = C[b, 0, 0], C[b, 1, 0], C[b, 2, 0]
-        Syx, Syy, Syz = C[b, 0, 1], C[b, 1, 1], C[b, 2, 1]
-        Szx, Szy, Szz = C[b, 0, 2], C[b, 1, 2], C[b, 2, 2]
-        N[0, 0] = Sxx + Syy + Szz
-        N[0, 1] = Syz - Szy
-        N[0, 2] = Szx - Sxz
-        N[0, 3] = Sxy - Syx
-        N[1, 1] = Sxx - Syy - Szz
-        N[1, 2] = Sxy + Syx
-        N[1, 3] = Szx + Sxz
-        N[2, 2] = -Sxx + Syy - Szz
-        N[2, 3] = Syz + Szy
-        N[3, 3] = -Sxx - Syy + Szz
+def _horn_one(C, q, R, b, N, v, x):
+    # Horn's notation: S_xy = sum_i a_x b_y = C[y, x].
+    Sxx, Sxy, Sxz = C[b, 0, 0], C[b, 1, 0], C[b, 2, 0]
+    Syx, Syy, Syz = C[b, 0, 1], C[b, 1, 1], C[b, 2, 1]
+    Szx, Szy, Szz = C[b, 0, 2], C[b, 1, 2], C[b, 2, 2]
+    N[0, 0] = Sxx + Syy + Szz
+    N[0, 1] = Syz - Szy
+    N[0, 2] = Szx - Sxz
+    N[0, 3] = Sxy - Syx
+    N[1, 1] = Sxx - Syy - Szz
+    N[1, 2] = Sxy + Syx
+    N[1, 3] = Szx + Sxz
+    N[2, 2] = -Sxx + Syy - Szz
+    N[2, 3] = Syz + Szy
+    N[3, 3] = -Sxx - Syy + Szz
+    for i in range(4):
+        for j in range(i):
+            N[i, j] = N[j, i]
+    # Characteristic polynomial of Horn's traceless N: l^4 + a2 l^2 + a1 l + a0 with
+    # a2 = -2 |C|_F^2 and a1 = -8 det(C) (Theobald 2005).
+    tr2 = 0.0
+    for j in range(3):
+        for k in range(3):
+            tr2 += C[b, j, k] * C[b, j, k]
+    a2 = -2.0 * tr2
+    tr2 *= 4.0  # tr(N^2)
+    a1 = -8.0 * (C[b, 0, 0] * (C[b, 1, 1] * C[b, 2, 2] - C[b, 1, 2] * C[b, 2, 1])
+                 - C[b, 0, 1] * (C[b, 1, 0] * C[b, 2, 2] - C[b, 1, 2] * C[b, 2, 0])
+                 + C[b, 0, 2] * (C[b, 1, 0] * C[b, 2, 1] - C[b, 1, 1] * C[b, 2, 0]))
+    a0 = _det4(N)
+    w = np.sqrt(q[b, 0] ** 2 + q[b, 1] ** 2 + q[b, 2] ** 2 + q[b, 3] ** 2)
+    if not w > 0.0:
+        q[b, 0], q[b, 1], q[b, 2], q[b, 3], w = 1.0, 0.0, 0.0, 0.0, 1.0
+    if tr2 > 0.0:
+        # Newton from sqrt(tr N^2) >= l_max, where P is convex: monotone convergence.
+        # Converges quadratically; stop at 1e-11 relative, where rounding takes over (the
+        # inverse iteration below tolerates an inexact shift).
+        lam = np.sqrt(tr2)
+        for _ in range(50):
+            P = ((lam * lam + a2) * lam + a1) * lam + a0
+            dP = (4.0 * lam * lam + 2.0 * a2) * lam + a1
+            if not dP > 0.0:
+                break
+            step = P / dP
+            lam -= step
+            if abs(step) <= 1e-11 * lam:
+                break
+        # One inverse-iteration step from the warm quaternion: the shift is (nearly) exact,
+        # so it lands in the top eigenspace, at the point nearest the previous rotation.
+        scale = np.sqrt(tr2)
         for i in range(4):
-            for j in range(i):
-                N[i, j] = N[j, i]
-        # Characteristic polynomial of the traceless N: l^4 + a2 l^2 + a1 l + a0.
-        tr2 = 0.0
-        tr3 = 0.0
-        for i in range(4):
-            for j in range(4):
-                acc = 0.0
-                for k in range(4):
-                    acc += N[i, k] * N[k, j]
-                N2[i, j] = acc
-        for i in range(4):
-            tr2 += N2[i, i]
-            for k in range(4):
-                tr3 += N2[i, k] * N[k, i]
-        a2 = -0.5 * tr2
-        a1 = -tr3 / 3.0
-        a0 = _det4(N)
-        w = np.sqrt(q[b, 0] ** 2 + q[b, 1] ** 2 + q[b, 2] ** 2 + q[b, 3] ** 2)
-        if not w > 0.0:
-            q[b, 0], q[b, 1], q[b, 2], q[b, 3], w = 1.0, 0.0, 0.0, 0.0, 1.0
-        if tr2 > 0.0:
-            # Newton from sqrt(tr N^2) >= l_max, where P is convex: monotone convergence.
-            lam = np.sqrt(tr2)
-            for _ in range(60):
-                P = ((lam * lam + a2) * lam + a1) * lam + a0
-                dP = (4.0 * lam * lam + 2.0 * a2) * lam + a1
-                if not dP > 0.0:
-                    break
-                step = P / dP
-                lam -= step
-                if abs(step) <= 1e-15 * np.sqrt(tr2):
-                    break
-            # One inverse-iteration step from the warm quaternion: the shift is (nearly) exact,
-            # so it lands in the top eigenspace, at the point nearest the previous rotation.
-            scale = np.sqrt(tr2)
+            N[i, i] -= lam + 1e-10 * scale
+            v[i] = q[b, i] / w
+            x[i] = v[i]
+        _solve4(N, x)
+        nx = np.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2)
+        if nx > 0.0 and np.isfinite(nx):
+            sgn = 1.0 if (x[0] * v[0] + x[1] * v[1] + x[2] * v[2] + x[3] * v[3]) >= 0.0 else -1.0
             for i in range(4):
-                N[i, i] -= lam + 1e-10 * scale
-                v[i] = q[b, i] / w
-                x[i] = v[i]
-            _solve4(N, x)
-            nx = np.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2)
-            if nx > 0.0 and np.isfinite(nx):
-                sgn = 1.0 if (x[0] * v[0] + x[1] * v[1] + x[2] * v[2] + x[3] * v[3]) >= 0.0 else -1.0
-                for i in range(4):
-                    q[b, i] = sgn * x[i] / nx
-        w = np.sqrt(q[b, 0] ** 2 + q[b, 1] ** 2 + q[b, 2] ** 2 + q[b, 3] ** 2)
-        w0, w1, w2, w3 = q[b, 0] / w, q[b, 1] / w, q[b, 2] / w, q[b, 3] / w
-        q[b, 0], q[b, 1], q[b, 2], q[b, 3] = w0, w1, w2, w3
-        R[b, 0, 0] = w0 * w0 + w1 * w1 - w2 * w2 - w3 * w3
-        R[b, 0, 1] = 2.0 * (w1 * w2 - w0 * w3)
-        R[b, 0, 2] = 2.0 * (w1 * w3 + w0 * w2)
-        R[b, 1, 0] = 2.0 * (w1 * w2 + w0 * w3)
-        R[b, 1, 1] = w0 * w0 - w1 * w1 + w2 * w2 - w3 * w3
-        R[b, 1, 2] = 2.0 * (w2 * w3 - w0 * w1)
-        R[b, 2, 0] = 2.0 * (w1 * w3 - w0 * w2)
-        R[b, 2, 1] = 2.0 * (w2 * w3 + w0 * w1)
-        R[b, 2, 2] = w0 * w0 - w1 * w1 - w2 * w2 + w3 * w3
+                q[b, i] = sgn * x[i] / nx
+    w = np.sqrt(q[b, 0] ** 2 + q[b, 1] ** 2 + q[b, 2] ** 2 + q[b, 3] ** 2)
+    w0, w1, w2, w3 = q[b, 0] / w, q[b, 1] / w, q[b, 2] / w, q[b, 3] / w
+    q[b, 0], q[b, 1], q[b, 2], q[b, 3] = w0, w1, w2, w3
+    R[b, 0, 0] = w0 * w0 + w1 * w1 - w2 * w2 - w3 * w3
+    R[b, 0, 1] = 2.0 * (w1 * w2 - w0 * w3)
+    R[b, 0, 2] = 2.0 * (w1 * w3 + w0 * w2)
+    R[b, 1, 0] = 2.0 * (w1 * w2 + w0 * w3)
+    R[b, 1, 1] = w0 * w0 - w1 * w1 + w2 * w2 - w3 * w3
+    R[b, 1, 2] = 2.0 * (w2 * w3 - w0 * w1)
+    R[b, 2, 0] = 2.0 * (w1 * w3 - w0 * w2)
+    R[b, 2, 1] = 2.0 * (w2 * w3 + w0 * w1)
+    R[b, 2, 2] = w0 * w0 - w1 * w1 - w2 * w2 + w3 * w3
 
 
 @numba.njit(cache=True)
-def _local_step(deformed, targets, weights, q, rest, out):
-    nb = deformed.shape[0]
+def _local_step(GY, rest, targets, weights, q, out):
+    nb = GY.shape[0]
     C = np.zeros((nb, 3, 3))
+    R = np.empty((nb, 3, 3))
+    N = np.empty((4, 4))
+    v = np.empty(4)
+    x = np.empty(4)
+    energy = 0.0
     for b in range(nb):
         for i in range(3):
             w = weights[b, i]
             for j in range(3):
-                dj = w * deformed[b, i, j]
+                dj = w * (rest[b, i, j] + GY[b, i, j])
                 for k in range(3):
                     C[b, j, k] += dj * targets[b, i, k]
-    R = np.empty((nb, 3, 3))
-    _horn_rotations(C, q, R)
-    for b in range(nb):
+        _horn_one(C, q, R, b, N, v, x)
         for i in range(3):
+            w = weights[b, i]
             for j in range(3):
                 acc = 0.0
                 for k in range(3):
                     acc += R[b, j, k] * targets[b, i, k]
+                # out = M t - rest, so out - GY is the residual M t - (rest + GY).
                 out[b, i, j] = acc - rest[b, i, j]
-    return R
+                r = out[b, i, j] - GY[b, i, j]
+                energy += w * r * r
+    return energy
 
 
-def local_step(deformed, targets, weights, quaternions, rest):
-    """One local step, fused: best rotations and the rotated target edges.
+def local_step(GY, rest, targets, weights, quaternions):
+    """One local step, fused: best rotations, rotated target edges and the ARAP energy.
 
     Parameters
     ----------
-    deformed : (nb, 3, 3) float64 array
-        Deformed edges ``e'_ib``.
+    GY : (nb, 3, 3) float array
+        Edge displacements; the deformed edges are ``rest + GY``.
+    rest : (nb, 3, 3) float64 array
+        Rest edges.
     targets : (nb, 3, 3) float64 array
         Prescribed edges ``S_b e_ib``.
     weights : (nb, 3) float64 array
     quaternions : (nb, 4) float64 array
-        Warm start, updated in place.
-    rest : (nb, 3, 3) float64 array
-        Subtracted from the result (the displacement form of the solver).
+        Warm start, updated in place to the new rotations.
 
     Returns
     -------
     rotated : (nb, 3, 3) float64 array
-        ``M_b targets[b, i] - rest[b, i]``.
-    R : (nb, 3, 3) float64 array
+        ``M_b targets[b, i] - rest[b, i]`` (right-hand side of the displacement form).
+    energy : float
+        ``sum w_ib ||M_b targets[b, i] - (rest + GY)[b, i]||^2``.
     """
-    out = np.empty_like(targets)
-    R = _local_step(np.ascontiguousarray(deformed, dtype=np.float64),
+    out = np.empty(np.shape(targets))
+    e = _local_step(np.ascontiguousarray(GY, dtype=np.float64),
+                    np.ascontiguousarray(rest, dtype=np.float64),
                     np.ascontiguousarray(targets, dtype=np.float64),
-                    np.ascontiguousarray(weights, dtype=np.float64), quaternions,
-                    np.ascontiguousarray(rest, dtype=np.float64), out)
-    return out, R
+                    np.ascontiguousarray(weights, dtype=np.float64), quaternions, out)
+    return out, e
+
+
+@numba.njit(cache=True)
+def _horn_rotations(C, q, R):
+    N = np.empty((4, 4))
+    v = np.empty(4)
+    x = np.empty(4)
+    for b in range(C.shape[0]):
+        _horn_one(C, q, R, b, N, v, x)
 
 
 def fit_rotations_warm(C, quaternions):
@@ -221,6 +230,40 @@ def fit_rotations_warm(C, quaternions):
     R = np.empty_like(C)
     _horn_rotations(C, quaternions, R)
     return R
+
+
+def quaternions_to_matrices(q):
+    """Rotation matrices (n, 3, 3) of unit quaternions q (n, 4) in (w, x, y, z) order."""
+    q = np.asarray(q, dtype=np.float64)
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q.T
+    return np.stack([
+        np.stack([w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z], -1),
+    ], 1)
+
+
+def matrices_to_quaternions(R):
+    """Unit quaternions (n, 4) of rotation matrices R (n, 3, 3) (any 3x3 is first projected to
+    its nearest rotation)."""
+    R = fit_rotations_svd(np.asarray(R, dtype=np.float64).reshape(-1, 3, 3))
+    q = identity_quaternions(R.shape[0])
+    fit_rotations_warm(R, q)  # the rotation nearest to R is R itself
+    return q
+
+
+def blend_quaternions(q, weights):
+    """Weighted average rotations: q (k, 4) handle quaternions, weights (n, k) -> (n, 4).
+
+    Signs are aligned with the first quaternion before averaging (q and -q are one rotation).
+    """
+    q = np.asarray(q, dtype=np.float64)
+    q = q * np.where(q @ q[0] < 0, -1.0, 1.0)[:, None]
+    out = np.asarray(weights, dtype=np.float64) @ q
+    norm = np.linalg.norm(out, axis=1, keepdims=True)
+    out = np.where(norm > 0, out / np.where(norm > 0, norm, 1.0), [1.0, 0.0, 0.0, 0.0])
+    return out
 
 
 def identity_quaternions(nb):

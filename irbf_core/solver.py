@@ -19,7 +19,7 @@ import scipy.linalg
 
 from .basis import AFFINE_ROWS
 from .errors import IRBFError
-from .rotations import fit_rotations_svd, identity_quaternions, local_step
+from .rotations import fit_rotations_svd, identity_quaternions, local_step, quaternions_to_matrices
 
 CONSTRAINT_MODES = ("auto", "soft", "hard")
 
@@ -51,6 +51,11 @@ class SolverData:
     rest_points : (nc, 3) float64 array
         ``B @ X_id``, the constrained points at rest.
     G32, GtW32 : float32 copies of ``G`` and ``GtW`` for the per-iteration products.
+    BtB : (K, K) float64 array
+        ``B^T B``, for the soft constraint energy.
+    H_inv : (K, K) float64 array or None
+        Inverse of the soft system matrix from its Cholesky factor: for K of a few hundred one
+        small matrix product per iteration is several times cheaper than a LAPACK call.
     """
 
     G: np.ndarray
@@ -65,6 +70,8 @@ class SolverData:
     rest_points: np.ndarray
     G32: np.ndarray
     GtW32: np.ndarray
+    BtB: np.ndarray
+    H_inv: np.ndarray = None
 
     @property
     def K(self):
@@ -134,11 +141,14 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
         except np.linalg.LinAlgError:
             raise IRBFError("the global system is not positive definite; increase lambda") from None
     nb = w.size // 3
+    H_inv = None
+    if mode == "soft":
+        H_inv = scipy.linalg.cho_solve(factor, np.eye(K), check_finite=False)
     return SolverData(G=G, weights=w.reshape(-1, 3), GtW=GtW, B=B, mode=mode, lam=float(lam),
                       constraint_weight=float(constraint_weight), factor=factor,
                       rest_edges=G[:, :3].reshape(nb, 3, 3).copy(),
                       rest_points=B[:, :3].copy(),
-                      G32=G.astype(np.float32), GtW32=GtW.astype(np.float32))
+                      G32=G, GtW32=GtW, BtB=B.T @ B, H_inv=H_inv)
 
 
 def fit_rotations(deformed, targets, weights):
@@ -161,12 +171,27 @@ def fit_rotations(deformed, targets, weights):
     return fit_rotations_svd(np.einsum("bi,bij,bik->bjk", weights, deformed, targets))
 
 
-def _constant_rhs(data, Q):
-    """Right-hand side terms that do not depend on the rotations, in displacement form."""
-    rhs = np.zeros((data.K, 3))
-    if data.mode == "soft" and data.B.shape[0]:
-        rhs += (data.constraint_weight / data.B.shape[0]) * (data.B.T @ (Q - data.rest_points))
-    return rhs
+class _SoftTerm:
+    """The soft constraint energy ``c/nc ||B Y - D||^2`` (D = Q - rest points) as a quadratic
+    in Y through the K x K matrix B^T B: evaluating it costs nothing next to the (nc, K) B."""
+
+    def __init__(self, data, Q):
+        self.active = data.mode == "soft" and data.B.shape[0] > 0
+        self.scale = data.constraint_weight / max(data.B.shape[0], 1)
+        if self.active:
+            D = Q - data.rest_points
+            self.BtD = data.B.T @ D
+            self.DtD = float(np.sum(D * D))
+            self.BtB = data.BtB
+
+    def rhs(self, K):
+        return self.scale * self.BtD if self.active else np.zeros((K, 3))
+
+    def energy(self, Y):
+        if not self.active:
+            return 0.0
+        value = np.sum(Y * (self.BtB @ Y)) - 2.0 * np.sum(Y * self.BtD) + self.DtD
+        return self.scale * max(float(value), 0.0)
 
 
 def _global_step(data, rhs, Q):
@@ -174,7 +199,7 @@ def _global_step(data, rhs, Q):
         sol = scipy.linalg.lu_solve(data.factor, np.vstack([rhs, Q - data.rest_points]),
                                     check_finite=False)
         return sol[:data.K]
-    return scipy.linalg.cho_solve(data.factor, rhs, check_finite=False)
+    return data.H_inv @ rhs
 
 
 def energy(data, X, targets, Q, R=None):
@@ -206,7 +231,39 @@ def energy(data, X, targets, Q, R=None):
     return e
 
 
-def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None):
+def _local(data, targets, soft, Y, quaternions):
+    """Local step at displacement Y: rotated targets (3 nb, 3) for the right-hand side, and the
+    energy of Y with those (optimal) rotations."""
+    nb = data.weights.shape[0]
+    GY = (data.G32 @ Y.astype(np.float32)).reshape(nb, 3, 3)
+    rotated, e = local_step(GY, data.rest_edges, targets, data.weights, quaternions)
+    a = Y[AFFINE_ROWS:].ravel()
+    e += data.lam * float(a @ a) + soft.energy(Y)
+    return rotated.reshape(-1, 3), e
+
+
+def _small_solve(A, b):
+    """Solve a tiny SPD system (Anderson's Gram matrix, at most 8 x 8) without LAPACK's
+    per-call overhead: Cholesky by hand."""
+    n = A.shape[0]
+    L = np.zeros_like(A)
+    for i in range(n):
+        v = A[i, i] - L[i, :i] @ L[i, :i]
+        if not v > 0:
+            raise np.linalg.LinAlgError("not positive definite")
+        L[i, i] = np.sqrt(v)
+        L[i + 1:, i] = (A[i + 1:, i] - L[i + 1:, :i] @ L[i, :i]) / L[i, i]
+    y = np.empty(n)
+    for i in range(n):
+        y[i] = (b[i] - L[i, :i] @ y[:i]) / L[i, i]
+    x = np.empty(n)
+    for i in reversed(range(n)):
+        x[i] = (y[i] - L[i + 1:, i] @ x[i + 1:]) / L[i, i]
+    return x
+
+
+def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None,
+                 anderson=5, seed_rotations=False):
     """Run local/global iterations from ``X0``.
 
     Parameters
@@ -219,12 +276,20 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     X0 : (K, 3) float64 array
         Starting coefficients (warm start: the previous frame's solution).
     iterations : int
+        Global solves.
     quaternions : (nb, 4) float64 array or None
         The spheres' rotations from the last solve (warm start of the local step), updated in
         place; ``None`` starts from the identity.
     energies : list or None
-        When a list, the energy after each iteration is appended (costs one extra local step
-        per iteration; for tests and diagnostics).
+        When a list, the energy after each iteration is appended.
+    seed_rotations : bool
+        When True, the first global step uses the rotations in ``quaternions`` as given (an
+        initial guess, e.g. blended from the handles) instead of the best ones for ``X0``; the
+        energy is monotone from the result of that step on.
+    anderson : int
+        History length of Anderson acceleration of the fixed-point map X -> global(local(X))
+        (Peng et al. 2018); 0 gives plain local/global. An accelerated step is kept only when
+        it lowers the energy, so the energy still never rises.
 
     Returns
     -------
@@ -234,21 +299,50 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     Q = np.asarray(Q, dtype=np.float64).reshape(-1, 3)
     if Q.shape[0] != data.B.shape[0]:
         raise IRBFError(f"{Q.shape[0]} targets for {data.B.shape[0]} constrained points")
-    rhs0 = _constant_rhs(data, Q)
-    # Displacement form X = X_id + Y: the rest edges E0 = G X_id are exact in float64, so the
-    # float32 products below cost no accuracy at the rest pose and little anywhere else.
-    Y = np.array(X0, dtype=np.float64, copy=True)
-    Y[:3, :3] -= np.eye(3)
-    E0 = data.rest_edges
     if quaternions is None:
         quaternions = identity_quaternions(nb)
+    soft = _SoftTerm(data, Q)
+    rhs0 = soft.rhs(data.K)
+    # Displacement form X = X_id + Y: the rest edges G X_id are exact in float64, so the
+    # float32 products cost no accuracy at the rest pose and little anywhere else.
+    Y = np.array(X0, dtype=np.float64, copy=True)
+    Y[:3, :3] -= np.eye(3)
+    if seed_rotations and iterations > 0:
+        R0 = quaternions_to_matrices(quaternions)
+        seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
+        Y = _global_step(data, data.GtW32 @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
+    rotated, e = _local(data, targets, soft, Y, quaternions)
+    history_g, history_f = [], []
     for _ in range(int(iterations)):
-        deformed = E0 + (data.G32 @ Y.astype(np.float32)).reshape(nb, 3, 3)
-        rotated, _ = local_step(deformed, targets, data.weights, quaternions, E0)
-        Y = _global_step(data, data.GtW32 @ rotated.reshape(-1, 3).astype(np.float32) + rhs0, Q)
+        g = _global_step(data, data.GtW32 @ rotated.astype(np.float32) + rhs0, Q)
+        f = (g - Y).reshape(-1)
+        history_g.append(g.reshape(-1))
+        history_f.append(f)
+        if len(history_f) > anderson + 1:
+            history_g.pop(0)
+            history_f.pop(0)
+        accepted = False
+        if anderson and len(history_f) > 1:
+            dF = np.diff(np.array(history_f), axis=0).T  # (3K, k)
+            dG = np.diff(np.array(history_g), axis=0).T
+            gram = dF.T @ dF
+            gram.flat[::gram.shape[0] + 1] += 1e-12 * (gram.trace() + 1e-300)
+            try:
+                theta = _small_solve(gram, dF.T @ f)
+            except np.linalg.LinAlgError:
+                theta = None
+            if theta is not None and np.isfinite(theta).all():
+                Y_acc = (g.reshape(-1) - dG @ theta).reshape(Y.shape)
+                q_try = quaternions.copy()
+                rotated_acc, e_acc = _local(data, targets, soft, Y_acc, q_try)
+                if e_acc < e:
+                    Y, rotated, e = Y_acc, rotated_acc, e_acc
+                    quaternions[:] = q_try
+                    accepted = True
+        if not accepted:
+            Y = g
+            rotated, e = _local(data, targets, soft, Y, quaternions)
         if energies is not None:
-            X = Y.copy()
-            X[:3, :3] += np.eye(3)
-            energies.append(energy(data, X, targets, Q))
+            energies.append(e)
     Y[:3, :3] += np.eye(3)
     return Y

@@ -153,16 +153,16 @@ def fill_spheres(grid, V=None, F=None, method="packing", radius_factor=0.9, max_
     if ijk.shape[0] == 0:
         raise IRBFError("the shape has no interior at this grid resolution; raise the resolution")
     P = grid.voxel_centers(ijk)
-    # The voxel depth is measured to the nearest outside voxel centre: about half a voxel more
-    # than to the surface itself.
-    surface_distance = np.maximum(grid.depth[tuple(ijk.T)] - 0.5 * grid.spacing, 0.25 * grid.spacing)
-    R = radius_factor * surface_distance
+    if V is not None and F is not None and not grid.is_shell:
+        # Exact distances to the surface, so that the overlap test sees the final radii.
+        surface_distance = unsigned_distance(V, F, P)
+    else:
+        # The voxel depth is measured to the nearest outside voxel centre: about half a voxel
+        # more than to the surface of the (shell) interior itself.
+        surface_distance = grid.depth[tuple(ijk.T)] - 0.5 * grid.spacing
+    R = radius_factor * np.maximum(surface_distance, 0.25 * grid.spacing)
     chosen = greedy_sphere_selection(P, R, max_overlap, min_radius, max_spheres)
     if chosen.size == 0:
         # Every candidate is below the minimum size: keep the largest rather than nothing.
         chosen = np.array([int(np.argmax(R))])
-    centers, radii = P[chosen], R[chosen]
-    if V is not None and F is not None and not grid.is_shell:
-        exact = unsigned_distance(V, F, centers)
-        radii = radius_factor * np.maximum(exact, 0.25 * grid.spacing)
-    return prune_spheres(Spheres(centers, radii), max_overlap=max_overlap, min_radius=0.0)
+    return Spheres(P[chosen].copy(), R[chosen].copy())

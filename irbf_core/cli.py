@@ -1,0 +1,155 @@
+"""The ``irbf`` command line.
+
+    irbf pose MESH (--handles POSE.json | --sel FILE.sel --def FILE.def) [--distance NAME]
+              [--centers N] [--iterations N] [--report REPORT.json] -o OUT
+
+Errors print one line on stderr (which file, what is wrong) and exit with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import Cancelled, IRBFError
+
+#: Iterations of ``irbf pose`` by default: the survey poses converge (volume ratio stable to
+#: 1e-3) within 200 local/global iterations from the rest pose.
+POSE_ITERATIONS = 200
+
+
+def _progress_printer(stream):
+    last = {"stage": None}
+
+    def report(fraction, stage):
+        if stage != last["stage"]:
+            last["stage"] = stage
+            stream.write(f"  {100 * fraction:5.1f}%  {stage}\n")
+            stream.flush()
+
+    return report
+
+
+def _build_parser():
+    from .deformer import IRBFParams
+    from .distances import DISTANCE_METHODS
+
+    defaults = IRBFParams()
+    ap = argparse.ArgumentParser(prog="irbf", description="Cage-free ARAP posing with Interior RBF.")
+    sub = ap.add_subparsers(dest="command", required=True)
+    pose = sub.add_parser("pose", help="pose a mesh by handles and write the result")
+    pose.add_argument("mesh", help="input mesh (.obj .ply .off .stl .glb)")
+    src = pose.add_argument_group("handles (one of)")
+    src.add_argument("--handles", help='POSE.json: {"handles": [{"vertices": [...], "transform": 4x4}]}')
+    src.add_argument("--sel", help="survey .sel file (per vertex 0 fixed, 1 free, 2 handle)")
+    src.add_argument("--def", dest="def_", metavar="DEF", help="survey .def file (4x4 handle transform)")
+    pose.add_argument("--distance", default=defaults.distance, choices=sorted(DISTANCE_METHODS))
+    pose.add_argument("--centers", type=int, default=defaults.n_centers, help="number of IRBF centres")
+    pose.add_argument("--iterations", type=int, default=POSE_ITERATIONS,
+                      help=f"local/global iterations (default {POSE_ITERATIONS})")
+    pose.add_argument("--constraints", default=defaults.constraint_mode, choices=["auto", "soft", "hard"])
+    pose.add_argument("--report", help="write a JSON report of sizes, errors and timings here")
+    pose.add_argument("-o", "--output", required=True, help="output mesh; format by extension")
+    pose.add_argument("--force", action="store_true", help="allow the output to replace the input mesh")
+    pose.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    pose.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
+    return ap
+
+
+def cmd_pose(args):
+    from .deformer import Deformer, IRBFParams
+    from .handles import load_pose_json, load_sel_def
+    from .mesh_io import load_mesh, save_mesh
+    from .metrics import max_constraint_error, volume_ratio
+
+    if bool(args.handles) == bool(args.sel or args.def_):
+        raise IRBFError("give either --handles POSE.json or both --sel and --def")
+    if not args.handles and not (args.sel and args.def_):
+        raise IRBFError("--sel and --def go together")
+    out = Path(args.output)
+    if out.resolve() == Path(args.mesh).resolve() and not args.force:
+        raise IRBFError(f"{out}: is the input mesh; choose another output (or pass --force)")
+    timings = {}
+    t = time.perf_counter()
+    V, F = load_mesh(args.mesh)
+    timings["load"] = time.perf_counter() - t
+    handles = (load_pose_json(args.handles) if args.handles
+               else load_sel_def(args.sel, args.def_, V.shape[0]))
+    from .handles import check_handles
+    check_handles(handles, V.shape[0], source=args.handles or args.sel)
+    if args.iterations < 0:
+        raise IRBFError(f"--iterations must be >= 0 (got {args.iterations})")
+    params = IRBFParams(distance=args.distance, n_centers=args.centers,
+                        constraint_mode=args.constraints)
+    progress = None if args.quiet else _progress_printer(sys.stderr)
+    t = time.perf_counter()
+    deformer = Deformer(V, F, params, progress=progress)
+    timings["precompute"] = time.perf_counter() - t
+    deformer.set_handles(handles)
+    t = time.perf_counter()
+    deformer._solver_data()
+    timings["factor"] = time.perf_counter() - t
+    t = time.perf_counter()
+    deformer.solve(args.iterations)
+    timings["solve"] = time.perf_counter() - t
+    t = time.perf_counter()
+    U = deformer.vertices()
+    timings["eval"] = time.perf_counter() - t
+    if not np.all(np.isfinite(U)):
+        raise IRBFError(f"{args.mesh}: the solve produced non-finite positions; try soft constraints")
+    save_mesh(out, U, F)
+    report = {
+        "mesh": str(args.mesh), "output": str(out),
+        "vertices": int(V.shape[0]), "faces": int(F.shape[0]),
+        "centers": int(deformer.m), "spheres": int(len(deformer.spheres)),
+        "distance": args.distance, "iterations": int(args.iterations),
+        "constraint_mode": deformer.constraint_mode,
+        "constrained_vertices": int(sum(h.vertices.size for h in handles)),
+        "max_constraint_error": max_constraint_error(V, U, handles),
+        "volume_ratio": volume_ratio(V, U, F),
+        "energy": deformer.energy(),
+        "params": deformer.params.to_dict(),
+        "timings_s": timings,
+    }
+    if args.report:
+        from .mesh_io import atomic_write
+        atomic_write(args.report, json.dumps(report, indent=2).encode())
+    if not args.quiet:
+        sys.stderr.write(f"wrote {out}: volume ratio {report['volume_ratio']:.4f}, max constraint "
+                         f"error {100 * report['max_constraint_error']:.3f}% of the diagonal\n")
+    return 0
+
+
+def main(argv=None):
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "pose":
+            return cmd_pose(args)
+    except IRBFError as exc:
+        sys.stderr.write(f"irbf: error: {exc}\n")
+        return 2
+    except Cancelled as exc:
+        sys.stderr.write(f"irbf: {exc}\n")
+        return 130
+    except KeyboardInterrupt:
+        sys.stderr.write("irbf: interrupted\n")
+        return 130
+    except MemoryError:
+        sys.stderr.write("irbf: error: out of memory (try fewer centres or a smaller mesh)\n")
+        return 2
+    except Exception as exc:  # the promise is one line, never a traceback
+        if getattr(args, "debug", False):
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        sys.stderr.write(f"irbf: internal error: {type(exc).__name__}: {first} (rerun with --debug)\n")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,45 @@
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+DATA = ROOT.parent / "shared" / "data"
+
+
+def shared_data(*parts):
+    """Path inside ../shared/data, or skip the test when the folder is absent."""
+    path = DATA.joinpath(*parts)
+    if not path.exists():
+        pytest.skip(f"test data not found: {path}")
+    return path
+
+
+def capsule(radius=0.3, height=2.0, count=(24, 24)):
+    """A watertight capsule along z (V, F), made by trimesh."""
+    import trimesh
+
+    m = trimesh.creation.capsule(height=height, radius=radius, count=list(count))
+    return np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces, dtype=np.int64)
+
+
+@pytest.fixture(scope="session")
+def capsule_mesh():
+    return capsule()
+
+
+@pytest.fixture(scope="session")
+def capsule_deformer(capsule_mesh):
+    from irbf_core import Deformer, IRBFParams
+
+    V, F = capsule_mesh
+    return Deformer(V, F, IRBFParams(n_centers=60, grid_resolution=40))
+
+
+def end_handles(V, fraction=0.1):
+    """Vertex ids of the bottom and top ``fraction`` of a shape along z."""
+    z = V[:, 2]
+    lo, hi = np.quantile(z, [fraction, 1 - fraction])
+    return np.flatnonzero(z <= lo), np.flatnonzero(z >= hi)

@@ -1,0 +1,48 @@
+"""The compiled local step against the exact SVD answer."""
+import numpy as np
+
+from irbf_core.rotations import fit_rotations_svd, fit_rotations_warm, identity_quaternions, local_step, quaternions_to_matrices
+
+
+def objective(R, C):
+    return np.einsum("bij,bij->b", R, C)
+
+
+def test_matches_svd_on_random_matrices():
+    rng = np.random.default_rng(1)
+    C = rng.normal(size=(500, 3, 3))
+    R = fit_rotations_warm(C, identity_quaternions(500))
+    R_ref = fit_rotations_svd(C)
+    assert np.abs(np.einsum("bji,bjk->bik", R, R) - np.eye(3)).max() < 1e-12
+    assert np.all(np.linalg.det(R) > 0)
+    # Same optimum value (the maximiser itself is not unique for low-rank C).
+    assert np.all(objective(R_ref, C) - objective(R, C) <= 1e-10 * np.abs(C).sum((1, 2)))
+
+
+def test_reflections_and_degenerate_inputs():
+    C = np.stack([np.diag([1.0, 1.0, -1.0]), np.zeros((3, 3)), np.outer([1, 0, 0], [0, 1, 0]),
+                  -np.eye(3)])
+    R = fit_rotations_warm(C, identity_quaternions(4))
+    assert np.all(np.isfinite(R))
+    assert np.allclose(np.linalg.det(R), 1.0)
+    assert np.allclose(R[1], np.eye(3))  # C = 0 keeps the previous rotation
+    assert objective(R, C)[0] >= objective(fit_rotations_svd(C[:1]), C[:1])[0] - 1e-12
+
+
+def test_local_step_rotates_targets():
+    rng = np.random.default_rng(2)
+    targets = rng.normal(size=(50, 3, 3))
+    Q, _ = np.linalg.qr(rng.normal(size=(50, 3, 3)))
+    Q *= np.sign(np.linalg.det(Q))[:, None, None]
+    deformed = np.einsum("bjk,bik->bij", Q, targets)
+    rest = rng.normal(size=(50, 3, 3))
+    q = identity_quaternions(50)
+    rotated, energy = local_step(deformed - rest, rest, targets, np.ones((50, 3)), q)
+    assert np.allclose(quaternions_to_matrices(q), Q, atol=1e-8)
+    assert np.allclose(rotated + rest, deformed, atol=1e-8)
+    assert abs(energy) < 1e-12
+    # With a perturbed target the energy is the weighted squared residual.
+    weights = rng.random((50, 3))
+    GY = deformed - rest + 0.1
+    rotated, energy = local_step(GY, rest, targets, weights, q)
+    assert np.isclose(energy, np.sum(weights[..., None] * (rotated - GY) ** 2))

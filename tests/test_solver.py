@@ -1,0 +1,129 @@
+"""The local/global solver: exactness on affine poses, energy decrease, constraints."""
+import numpy as np
+import pytest
+from conftest import end_handles
+
+from irbf_core import Handle
+from irbf_core.errors import IRBFError
+from irbf_core.metrics import max_constraint_error
+
+
+def rotation(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def transform(R=np.eye(3), t=(0, 0, 0), s=1.0):
+    T = np.eye(4)
+    T[:3, :3] = s * R
+    T[:3, 3] = t
+    return T
+
+
+def fresh(deformer):
+    deformer.set_params(constraint_mode="auto")
+    deformer.reset_pose()
+    deformer.set_sphere_transforms(np.tile(np.eye(3), (len(deformer.spheres), 1, 1)))
+    return deformer
+
+
+def test_rest_pose_returns_input(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+    d.set_handles([Handle(bottom), Handle(top)])
+    d.solve(20)
+    U = d.vertices()
+    assert np.abs(U - V).max() <= 1e-9 * np.linalg.norm(V.max(0) - V.min(0))
+
+
+@pytest.mark.parametrize("mode", ["soft", "hard"])
+def test_rigid_motion_of_all_handles_is_reproduced(capsule_deformer, capsule_mesh, mode):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    d.set_params(constraint_mode=mode)
+    T = transform(rotation([1, 2, 3], 0.9), t=(0.5, -1.0, 2.0))
+    if mode == "hard":  # few points: hard constraints need fewer points than centres
+        handles = [Handle(np.arange(0, V.shape[0], V.shape[0] // 8), T)]
+    else:
+        bottom, top = end_handles(V)
+        handles = [Handle(bottom, T), Handle(top, T)]
+    d.set_handles(handles)
+    d.solve(30)
+    expected = V @ T[:3, :3].T + T[:3, 3]
+    assert d.constraint_mode == mode
+    assert np.abs(d.vertices() - expected).max() < 1e-5
+
+
+def test_uniform_sphere_scale_with_scaled_handles_gives_scaled_shape(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    s = 1.7
+    d.set_sphere_transforms(np.tile(s * np.eye(3), (len(d.spheres), 1, 1)))
+    bottom, top = end_handles(V)
+    T = transform(s=s)
+    d.set_handles([Handle(bottom, T), Handle(top, T)])
+    d.solve(30)
+    assert np.abs(d.vertices() - s * V).max() < 1e-5
+
+
+def test_energy_never_rises_and_constraints_are_met(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+    T = transform(rotation([1, 0, 0], np.pi / 2), t=(0, -0.8, -0.4))
+    handles = [Handle(bottom), Handle(top, T)]
+    d.set_handles(handles)
+    energies = []
+    d.solve(60, energies=energies)
+    e = np.array(energies)
+    # Rises beyond rounding would show a broken step; the global matrix has a condition number
+    # near 1e11 (smooth basis, stiff soft constraints), so rounding alone reaches ~1e-7 of E.
+    assert np.all(np.diff(e) <= 1e-6 * e[0]), "energy rose between iterations"
+    assert e[-1] < 0.5 * e[0]
+    assert max_constraint_error(V, d.vertices(), handles) < 0.005
+
+
+def test_hard_constraints_are_exact(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    d.set_params(constraint_mode="hard")
+    bottom, top = end_handles(V, 0.02)
+    handles = [Handle(bottom[:3]), Handle(top[:3], transform(t=(0.3, 0.2, 0.1)))]
+    d.set_handles(handles)
+    d.solve(20)
+    assert d.constraint_mode == "hard"
+    assert max_constraint_error(V, d.vertices(), handles) < 1e-9
+
+
+def test_too_many_hard_constraints_is_a_clear_error(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    d.set_params(constraint_mode="hard")
+    d.set_handles([Handle(np.arange(V.shape[0]))])
+    with pytest.raises(IRBFError, match="too many"):
+        d.solve(1)
+
+
+def test_moving_handles_does_not_refactor(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+    d.set_handles([Handle(bottom), Handle(top)])
+    first = d._solver_data()
+    d.set_handles([Handle(bottom), Handle(top, transform(t=(0.1, 0, 0)))])
+    assert d._solver_data() is first
+    d.set_handles([Handle(bottom), Handle(top[:-1])])
+    assert d._solver_data() is not first
+
+
+def test_evaluate_other_points_matches_vertices(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+    d.set_handles([Handle(bottom), Handle(top, transform(rotation([0, 1, 0], 0.7)))])
+    d.solve(20)
+    # The same coefficients applied to the vertices as a point cloud give the mesh's answer
+    # (up to the float32 storage of the per-vertex basis).
+    assert np.abs(d.evaluate(V[::7]) - d.vertices()[::7]).max() < 1e-5
