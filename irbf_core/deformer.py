@@ -24,7 +24,8 @@ from .progress import Progress
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
 from .rigidity import rest_edges, sphere_weights, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
-from .solver import CONSTRAINT_MODES, energy, solver_precompute, solver_solve
+from .solver import (CONSTRAINT_MODES, energy, group_constraint_terms, group_moments,
+                     group_targets, solver_precompute, solver_solve)
 from .spheres import SPHERE_METHODS, fill_spheres
 from .volume import voxelize_interior
 
@@ -125,7 +126,8 @@ class Deformer:
         self._edge_targets = self._rest_edges.copy()
         self.handles = []
         self._constrained = None  # vertex ids whose set defines the factorisation
-        self._targets = np.zeros((0, 3))
+        self._groups = []  # rows of the constrained ids owned by each handle
+        self._transforms_unit = np.zeros((0, 4, 4))
         self._solver = None
 
     # ----------------------------------------------------------------- precomputation
@@ -246,22 +248,36 @@ class Deformer:
     def set_handles(self, handles):
         """Set the handles (list of :class:`Handle`). A vertex in several handles follows the
         last one. The global matrix is refactored only when the set of constrained vertices
-        changes; moving handles only changes targets."""
+        changes; moving handles only changes targets (see also :meth:`set_handle_transforms`)."""
         handles = list(handles)
         check_handles(handles, self.V.shape[0])
         owner = np.full(self.V.shape[0], -1, dtype=np.int64)
         for k, h in enumerate(handles):
             owner[h.vertices] = k
         ids = np.flatnonzero(owner >= 0)
-        targets = np.zeros((ids.size, 3))
-        for k, h in enumerate(handles):
-            mine = owner[ids] == k
-            targets[mine] = h.targets(self.V)[np.isin(h.vertices, ids[mine])]
+        groups = [np.flatnonzero(owner[ids] == k) for k in range(len(handles))]
         self.handles = handles
-        self._targets = self.frame.to_unit(targets) if ids.size else np.zeros((0, 3))
-        if self._constrained is None or not np.array_equal(ids, self._constrained):
+        self._transforms_unit = np.array([self.frame.transform_to_unit(h.transform) for h in handles]
+                                         ).reshape(-1, 4, 4)
+        if self._constrained is None or not np.array_equal(ids, self._constrained) or \
+                any(not np.array_equal(a, b) for a, b in zip(groups, self._groups)) or \
+                len(groups) != len(self._groups):
             self._constrained = ids
+            self._groups = groups
             self._solver = None
+
+    def set_handle_transforms(self, transforms):
+        """Move the current handles: ``transforms`` (nh, 4, 4), one per handle, user frame.
+
+        The fast path of a drag: no vertex work, no refactorisation.
+        """
+        transforms = np.asarray(transforms, dtype=np.float64).reshape(-1, 4, 4)
+        if transforms.shape[0] != len(self.handles):
+            raise IRBFError(f"{transforms.shape[0]} transforms for {len(self.handles)} handles")
+        for h, T in zip(self.handles, transforms):
+            h.transform = T.copy()
+        check_handles(self.handles, self.V.shape[0])
+        self._transforms_unit = np.array([self.frame.transform_to_unit(T) for T in transforms])
 
     def _solver_data(self):
         if self._solver is None:
@@ -271,8 +287,16 @@ class Deformer:
             p = self.params
             self._solver = solver_precompute(self.G, self.weights, B, p.lam, p.constraint_weight,
                                              p.constraint_mode)
+            self._moments = group_moments(self._solver, self._groups)
             self.timings["factor"] = time.perf_counter() - t
         return self._solver
+
+    def _constraint_targets(self):
+        """This frame's constraint data for the solver: terms (soft) or positions (hard)."""
+        data = self._solver_data()
+        if data.mode == "soft":
+            return group_constraint_terms(self._moments, self._transforms_unit)
+        return group_targets(data, self._moments, self._transforms_unit)
 
     @property
     def constraint_mode(self):
@@ -294,7 +318,7 @@ class Deformer:
         cold = self._cold and len(self.handles) > 0
         if cold:
             self._quaternions = self._seed_quaternions()
-        self.X = solver_solve(data, self._edge_targets, self._targets, self.X, iterations,
+        self.X = solver_solve(data, self._edge_targets, self._constraint_targets(), self.X, iterations,
                               quaternions=self._quaternions, energies=energies,
                               seed_rotations=cold)
         self._cold = self._cold and iterations == 0
@@ -314,7 +338,9 @@ class Deformer:
 
     def energy(self):
         """Energy of the current coefficients (best rotations)."""
-        return energy(self._solver_data(), self.X, self._edge_targets, self._targets)
+        data = self._solver_data()
+        return energy(data, self.X, self._edge_targets,
+                      group_targets(data, self._moments, self._transforms_unit))
 
     def reset_pose(self):
         """Back to the identity map (handles keep their transforms until changed)."""

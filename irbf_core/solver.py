@@ -171,6 +171,74 @@ def fit_rotations(deformed, targets, weights):
     return fit_rotations_svd(np.einsum("bi,bij,bik->bjk", weights, deformed, targets))
 
 
+@dataclass
+class GroupMoments:
+    """Per group of constrained points moved by one affine map (a handle): the moments that
+    give the soft constraint terms without touching the points again.
+
+    Attributes
+    ----------
+    rows : list of (k_g,) int arrays
+        Rows of ``B`` in each group.
+    M : (ng, K, 4) float64 array
+        ``B_g^T [P_g, 1]``.
+    S : (ng, 4, 4) float64 array
+        ``[P_g, 1]^T [P_g, 1]``.
+    """
+
+    rows: list
+    M: np.ndarray
+    S: np.ndarray
+
+
+@dataclass
+class ConstraintTerms:
+    """Soft constraint data of one frame: ``B^T D`` (K, 3) and ``|D|^2`` with D = Q - rest."""
+
+    BtD: np.ndarray
+    DtD: float
+
+
+def group_moments(data, rows):
+    """Moments (:class:`GroupMoments`) of the groups ``rows`` (list of row-index arrays)."""
+    K = data.K
+    M = np.zeros((len(rows), K, 4))
+    S = np.zeros((len(rows), 4, 4))
+    for g, r in enumerate(rows):
+        P1 = np.hstack([data.rest_points[r], np.ones((len(r), 1))])
+        M[g] = data.B[r].T @ P1
+        S[g] = P1.T @ P1
+    return GroupMoments(rows=[np.asarray(r) for r in rows], M=M, S=S)
+
+
+def group_constraint_terms(moments, transforms):
+    """Soft constraint terms when group g's points go to ``transforms[g] @ [p, 1]``.
+
+    Parameters
+    ----------
+    moments : GroupMoments
+    transforms : (ng, 4, 4) float64 array
+        Affine maps in the frame of the solver (the unit frame).
+
+    Returns
+    -------
+    ConstraintTerms
+    """
+    E = np.asarray(transforms, dtype=np.float64)[:, :3, :].transpose(0, 2, 1).copy()  # (ng, 4, 3)
+    E[:, :3, :] -= np.eye(3)  # displacement map: D_g = [P_g, 1] (E_g - [I; 0])
+    BtD = np.einsum("gkl,glj->kj", moments.M, E)
+    DtD = float(np.einsum("glj,glm,gmj->", E, moments.S, E))
+    return ConstraintTerms(BtD=BtD, DtD=DtD)
+
+
+def group_targets(data, moments, transforms):
+    """Explicit targets Q (nc, 3) of the groups (hard constraints need them)."""
+    Q = np.zeros((data.B.shape[0], 3))
+    for r, T in zip(moments.rows, np.asarray(transforms, dtype=np.float64)):
+        Q[r] = data.rest_points[r] @ T[:3, :3].T + T[:3, 3]
+    return Q
+
+
 class _SoftTerm:
     """The soft constraint energy ``c/nc ||B Y - D||^2`` (D = Q - rest points) as a quadratic
     in Y through the K x K matrix B^T B: evaluating it costs nothing next to the (nc, K) B."""
@@ -179,9 +247,12 @@ class _SoftTerm:
         self.active = data.mode == "soft" and data.B.shape[0] > 0
         self.scale = data.constraint_weight / max(data.B.shape[0], 1)
         if self.active:
-            D = Q - data.rest_points
-            self.BtD = data.B.T @ D
-            self.DtD = float(np.sum(D * D))
+            if isinstance(Q, ConstraintTerms):
+                self.BtD, self.DtD = Q.BtD, Q.DtD
+            else:
+                D = Q - data.rest_points
+                self.BtD = data.B.T @ D
+                self.DtD = float(np.sum(D * D))
             self.BtB = data.BtB
 
     def rhs(self, K):
@@ -242,26 +313,6 @@ def _local(data, targets, soft, Y, quaternions):
     return rotated.reshape(-1, 3), e
 
 
-def _small_solve(A, b):
-    """Solve a tiny SPD system (Anderson's Gram matrix, at most 8 x 8) without LAPACK's
-    per-call overhead: Cholesky by hand."""
-    n = A.shape[0]
-    L = np.zeros_like(A)
-    for i in range(n):
-        v = A[i, i] - L[i, :i] @ L[i, :i]
-        if not v > 0:
-            raise np.linalg.LinAlgError("not positive definite")
-        L[i, i] = np.sqrt(v)
-        L[i + 1:, i] = (A[i + 1:, i] - L[i + 1:, :i] @ L[i, :i]) / L[i, i]
-    y = np.empty(n)
-    for i in range(n):
-        y[i] = (b[i] - L[i, :i] @ y[:i]) / L[i, i]
-    x = np.empty(n)
-    for i in reversed(range(n)):
-        x[i] = (y[i] - L[i + 1:, i] @ x[i + 1:]) / L[i, i]
-    return x
-
-
 def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None,
                  anderson=5, seed_rotations=False):
     """Run local/global iterations from ``X0``.
@@ -271,8 +322,9 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     data : SolverData
     targets : (nb, 3, 3) float64 array
         Prescribed edges ``S_b e_ib`` (``S_b = I`` gives plain ARAP).
-    Q : (nc, 3) float64 array
-        Target positions of the constrained points, rows matching ``data.B``.
+    Q : (nc, 3) float64 array or ConstraintTerms
+        Target positions of the constrained points, rows matching ``data.B``; or, for soft
+        constraints, the terms from :func:`group_constraint_terms` (no per-point work).
     X0 : (K, 3) float64 array
         Starting coefficients (warm start: the previous frame's solution).
     iterations : int
@@ -296,9 +348,13 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     X : (K, 3) float64 array
     """
     nb = data.weights.shape[0]
-    Q = np.asarray(Q, dtype=np.float64).reshape(-1, 3)
-    if Q.shape[0] != data.B.shape[0]:
-        raise IRBFError(f"{Q.shape[0]} targets for {data.B.shape[0]} constrained points")
+    if isinstance(Q, ConstraintTerms):
+        if data.mode == "hard":
+            raise IRBFError("hard constraints need explicit target positions")
+    else:
+        Q = np.asarray(Q, dtype=np.float64).reshape(-1, 3)
+        if Q.shape[0] != data.B.shape[0]:
+            raise IRBFError(f"{Q.shape[0]} targets for {data.B.shape[0]} constrained points")
     if quaternions is None:
         quaternions = identity_quaternions(nb)
     soft = _SoftTerm(data, Q)
@@ -312,27 +368,29 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
         Y = _global_step(data, data.GtW32 @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
     rotated, e = _local(data, targets, soft, Y, quaternions)
-    history_g, history_f = [], []
+    dF, dG = [], []  # the last ``anderson`` differences of f = g(Y) - Y and of g(Y)
+    f_prev = g_prev = None
     for _ in range(int(iterations)):
-        g = _global_step(data, data.GtW32 @ rotated.astype(np.float32) + rhs0, Q)
-        f = (g - Y).reshape(-1)
-        history_g.append(g.reshape(-1))
-        history_f.append(f)
-        if len(history_f) > anderson + 1:
-            history_g.pop(0)
-            history_f.pop(0)
+        g = _global_step(data, data.GtW32 @ rotated.astype(np.float32) + rhs0, Q).reshape(-1)
+        f = g - Y.reshape(-1)
+        if f_prev is not None and anderson:
+            dF.append(f - f_prev)
+            dG.append(g - g_prev)
+            if len(dF) > anderson:
+                dF.pop(0)
+                dG.pop(0)
+        f_prev, g_prev = f, g
         accepted = False
-        if anderson and len(history_f) > 1:
-            dF = np.diff(np.array(history_f), axis=0).T  # (3K, k)
-            dG = np.diff(np.array(history_g), axis=0).T
-            gram = dF.T @ dF
+        if dF:
+            F_ = np.array(dF)  # (k, 3K)
+            gram = F_ @ F_.T
             gram.flat[::gram.shape[0] + 1] += 1e-12 * (gram.trace() + 1e-300)
             try:
-                theta = _small_solve(gram, dF.T @ f)
+                theta = np.linalg.solve(gram, F_ @ f)
             except np.linalg.LinAlgError:
                 theta = None
             if theta is not None and np.isfinite(theta).all():
-                Y_acc = (g.reshape(-1) - dG @ theta).reshape(Y.shape)
+                Y_acc = (g - theta @ np.array(dG)).reshape(Y.shape)
                 q_try = quaternions.copy()
                 rotated_acc, e_acc = _local(data, targets, soft, Y_acc, q_try)
                 if e_acc < e:
@@ -340,7 +398,7 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
                     quaternions[:] = q_try
                     accepted = True
         if not accepted:
-            Y = g
+            Y = g.reshape(Y.shape)
             rotated, e = _local(data, targets, soft, Y, quaternions)
         if energies is not None:
             energies.append(e)

@@ -127,3 +127,39 @@ def test_evaluate_other_points_matches_vertices(capsule_deformer, capsule_mesh):
     # The same coefficients applied to the vertices as a point cloud give the mesh's answer
     # (up to the float32 storage of the per-vertex basis).
     assert np.abs(d.evaluate(V[::7]) - d.vertices()[::7]).max() < 1e-5
+
+
+def test_group_moments_give_the_direct_constraint_terms(capsule_deformer, capsule_mesh):
+    from irbf_core.solver import _SoftTerm, group_constraint_terms, group_targets
+
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+    d.set_handles([Handle(bottom, transform(rotation([0, 0, 1], 0.3), t=(0.1, 0, 0))),
+                   Handle(top, transform(rotation([1, 0, 0], 1.1), t=(0, 0.2, -0.3)))])
+    data = d._solver_data()
+    Q = group_targets(data, d._moments, d._transforms_unit)
+    direct = _SoftTerm(data, Q)
+    fast = _SoftTerm(data, group_constraint_terms(d._moments, d._transforms_unit))
+    assert np.allclose(direct.BtD, fast.BtD) and np.isclose(direct.DtD, fast.DtD)
+    # and the explicit targets are the handles' transforms of the rest vertices
+    ids = d._constrained
+    assert np.allclose(d.frame.from_unit(Q), np.vstack([h.targets(V) for h in d.handles])[
+        np.argsort(np.concatenate([h.vertices for h in d.handles]))])
+
+
+def test_set_handle_transforms_matches_set_handles(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    bottom, top = end_handles(V)
+    T = transform(rotation([0, 1, 0], 0.5), t=(0.2, 0, 0))
+    d = fresh(capsule_deformer)
+    d.set_handles([Handle(bottom), Handle(top, T)])
+    d.solve(15)
+    expected = d.vertices()
+    d = fresh(capsule_deformer)
+    d.set_handles([Handle(bottom), Handle(top)])
+    factor = d._solver_data()
+    d.set_handle_transforms([np.eye(4), T])
+    assert d._solver_data() is factor
+    d.solve(15)
+    assert np.allclose(d.vertices(), expected, atol=1e-9)
