@@ -64,7 +64,7 @@ def cmd_pose(args):
     from .deformer import Deformer, IRBFParams
     from .handles import load_pose_json, load_sel_def
     from .mesh_io import load_mesh, save_mesh
-    from .metrics import max_constraint_error, volume_ratio
+    from .metrics import boundary_edge_count, max_constraint_error, volume_ratio
 
     if bool(args.handles) == bool(args.sel or args.def_):
         raise IRBFError("give either --handles POSE.json or both --sel and --def")
@@ -111,6 +111,7 @@ def cmd_pose(args):
         "constrained_vertices": int(sum(h.vertices.size for h in handles)),
         "max_constraint_error": max_constraint_error(V, U, handles),
         "volume_ratio": volume_ratio(V, U, F),
+        "boundary_edges": boundary_edge_count(F),
         "energy": deformer.energy(),
         "params": deformer.params.to_dict(),
         "timings_s": timings,

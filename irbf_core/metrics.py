@@ -28,3 +28,11 @@ def max_constraint_error(V_rest, V_posed, handles):
         err = np.linalg.norm(np.asarray(V_posed)[h.vertices] - h.targets(V_rest), axis=1)
         worst = max(worst, float(err.max()))
     return worst / bounding_box_diagonal(V_rest)
+
+
+def boundary_edge_count(F):
+    """Number of edges used by exactly one triangle (0 for a closed surface)."""
+    F = np.asarray(F)
+    edges = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    return int(np.sum(counts == 1))

@@ -11,7 +11,7 @@ from irbf_core.cli import main
 from irbf_core.mesh_io import load_mesh, save_mesh
 
 REPORT_KEYS = {"vertices", "centers", "spheres", "distance", "iterations",
-               "max_constraint_error", "volume_ratio", "timings_s"}
+               "max_constraint_error", "volume_ratio", "boundary_edges", "timings_s"}
 TIMING_KEYS = {"load", "precompute", "factor", "solve", "eval"}
 
 
@@ -51,6 +51,7 @@ def test_pose_json_writes_mesh_and_report(capsule_files, tmp_path):
     assert r["vertices"] == V.shape[0] and r["centers"] == 60 and r["iterations"] == 30
     assert r["max_constraint_error"] < 0.005
     assert 0.9 < r["volume_ratio"] < 1.1
+    assert r["boundary_edges"] == 0
 
 
 @pytest.mark.parametrize("name", ["bar", "cylinder", "cactus"])
@@ -75,6 +76,7 @@ def test_survey_plane_runs(tmp_path):
     assert code == 0, err
     r = json.loads(report.read_text())
     assert r["max_constraint_error"] <= 0.01
+    assert r["boundary_edges"] > 0  # an open height field: its volume ratio means little
     assert np.all(np.isfinite(load_mesh(out)[0]))
 
 
