@@ -66,7 +66,19 @@ def load_mesh(path):
         raise IRBFError(f"{path}: cannot be read as .{ext} ({reason[:160]})") from None
     V = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
     F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if ext == "stl" and F.size:
+        V, F = merge_coincident_vertices(V, F)
     return validate_mesh(V, F, name=str(path))
+
+
+def merge_coincident_vertices(V, F):
+    """Merge exactly coincident vertices, numbering them by first use (STL stores triangle
+    soups: without this every triangle would be its own part)."""
+    _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)            # unique rows in order of first occurrence
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return V[np.sort(first)], rank[inverse.reshape(-1)][F]
 
 
 def validate_mesh(V, F, name="mesh"):

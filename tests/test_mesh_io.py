@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+from conftest import capsule
+
+from irbf_core.errors import IRBFError
+from irbf_core.mesh_io import MESH_EXTENSIONS, load_mesh, save_mesh, validate_mesh
+
+
+@pytest.mark.parametrize("ext", MESH_EXTENSIONS)
+def test_round_trip_keeps_vertex_order(tmp_path, ext):
+    V, F = capsule(count=(8, 8))
+    V = V[::-1].copy()  # an order trimesh would not produce itself
+    F = (V.shape[0] - 1 - F)[:, ::-1]
+    path = tmp_path / f"m.{ext}"
+    save_mesh(path, V, F)
+    V2, F2 = load_mesh(path)
+    assert V2.shape == V.shape
+    if ext == "stl":  # no shared vertices in the file: the same triangles, numbered by first use
+        assert np.allclose(V2[F2], V[F], atol=1e-6)
+        return
+    assert np.allclose(V2, V, atol=1e-6)  # GLB stores float32
+    assert np.array_equal(F2, F)
+
+
+def test_save_refuses_to_overwrite_when_asked(tmp_path):
+    V, F = capsule(count=(6, 6))
+    path = tmp_path / "m.obj"
+    save_mesh(path, V, F)
+    with pytest.raises(IRBFError, match="exists"):
+        save_mesh(path, V, F, overwrite=False)
+
+
+def test_validation_messages():
+    V, F = capsule(count=(6, 6))
+    with pytest.raises(IRBFError, match="no triangles"):
+        validate_mesh(V, np.zeros((0, 3)), "x.obj")
+    bad = V.copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(IRBFError, match="NaN"):
+        validate_mesh(bad, F, "x.obj")
+    with pytest.raises(IRBFError, match="out of range"):
+        validate_mesh(V, F + 1000, "x.obj")
+    degenerate = np.vstack([F, [[0, 0, 1]]])
+    assert validate_mesh(V, degenerate)[1].shape == F.shape
