@@ -8,9 +8,13 @@ from __future__ import annotations
 
 from ..errors import IRBFError
 from .euclidean import EuclideanDistance
+from .fmm import FMMDistance
+from .heat import HeatDistance
 
 DISTANCE_METHODS = {
     "euclidean": EuclideanDistance,
+    "fmm": FMMDistance,
+    "heat": HeatDistance,
 }
 
 

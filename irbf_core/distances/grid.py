@@ -1,0 +1,213 @@
+"""What the volume methods (FMM, Heat, MVC) share: the usable voxels, fields stored on them,
+and sampling those fields at any point.
+
+Thin gaps. Two parts of a shape that nearly touch (a slit thinner than a voxel) would be joined
+by a grid whose neighbouring voxels sit on either side of the slit. A pair of neighbouring
+inside voxels whose connecting segment leaves the shape (the winding number says "outside" at
+one of its interior sample points) therefore marks both voxels as barriers: fronts and heat
+cannot cross there. Away from slits this changes nothing, because an edge between two inside
+voxels that leaves the shape only exists across a gap.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..volume import InteriorGrid, winding_number_inside
+
+#: Distance given to points a centre cannot reach (another part of the shape), in unit-frame
+#: lengths added to the Euclidean distance: far beyond any path inside a unit-diagonal shape, yet
+#: finite, so that a part without centres of its own still gets a well-defined normalised basis.
+UNREACHABLE = 4.0
+
+#: The 13 neighbour offsets of a 26-neighbourhood, one per opposite pair.
+_HALF_NEIGHBOURS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)
+                             if (i, j, k) > (0, 0, 0)])
+
+
+def _shift(a, offset, fill=False):
+    """``out[x] = a[x + offset]`` with ``fill`` where ``x + offset`` leaves the array."""
+    out = np.full_like(a, fill)
+    src = tuple(slice(max(o, 0), a.shape[d] + min(o, 0)) for d, o in enumerate(offset))
+    dst = tuple(slice(max(-o, 0), a.shape[d] + min(-o, 0)) for d, o in enumerate(offset))
+    out[dst] = a[src]
+    return out
+
+
+def slit_barriers(grid: InteriorGrid, V, F, samples=3):
+    """Inside voxels that have a neighbour across a gap of the shape (see the module doc).
+
+    Parameters
+    ----------
+    grid : InteriorGrid
+    V, F : the surface (unit frame).
+    samples : int
+        Interior points tested on each segment (at 1/4, 1/2, 3/4 for 3).
+
+    Returns
+    -------
+    (nx, ny, nz) bool array
+    """
+    if grid.is_shell:
+        return np.zeros_like(grid.inside)  # a shell has no inside/outside to test against
+    inside = grid.inside
+    # Only voxels near the surface can see a gap between them and a neighbour.
+    near = inside & (grid.depth <= 2.0 * grid.spacing)
+    barrier = np.zeros_like(inside)
+    ts = (np.arange(samples) + 1.0) / (samples + 1.0)
+    for offset in _HALF_NEIGHBOURS:
+        pair = near & _shift(inside, offset)
+        ijk = np.argwhere(pair)
+        if ijk.size == 0:
+            continue
+        a = grid.voxel_centers(ijk)
+        step = grid.spacing * offset
+        Q = (a[:, None, :] + ts[None, :, None] * step[None, None, :]).reshape(-1, 3)
+        crosses = ~winding_number_inside(V, F, Q).reshape(-1, samples).all(axis=1)
+        if crosses.any():
+            hit = ijk[crosses]
+            barrier[tuple(hit.T)] = True
+            barrier[tuple((hit + offset).T)] = True
+    return barrier
+
+
+@dataclass
+class VoxelDomain:
+    """The voxels a volume method computes on, and the map to compact storage.
+
+    Attributes
+    ----------
+    grid : InteriorGrid
+    usable : (nx, ny, nz) bool array
+        Inside and not a barrier.
+    active : (nx, ny, nz) bool array
+        ``usable`` dilated by two voxels: where fields are stored, so that points on the
+        surface (between inside and outside voxel centres) interpolate from stored values.
+    index : (nx, ny, nz) int64 array
+        Position of each active voxel in the compact arrays, -1 elsewhere.
+    active_ijk : (na, 3) int64 array
+    nearest_usable : (na,) int64 array
+        For each active voxel, the compact index of the nearest usable voxel.
+    offset_to_usable : (na,) float64 array
+        Distance from each active voxel centre to that usable voxel centre.
+    """
+
+    grid: InteriorGrid
+    usable: np.ndarray
+    active: np.ndarray
+    index: np.ndarray
+    active_ijk: np.ndarray
+    nearest_usable: np.ndarray
+    offset_to_usable: np.ndarray
+
+    @property
+    def n_active(self):
+        return self.active_ijk.shape[0]
+
+    def usable_mask_compact(self):
+        """(na,) bool: which active voxels are usable."""
+        return self.usable[tuple(self.active_ijk.T)]
+
+    def active_centers(self):
+        return self.grid.voxel_centers(self.active_ijk)
+
+    def extend(self, values_usable):
+        """Fill a field given on the usable voxels out to all active voxels.
+
+        Parameters
+        ----------
+        values_usable : (k, nu) array
+            k fields on the usable voxels, in the order of ``np.argwhere(usable)`` restricted
+            to the active order (i.e. ``compact[usable_mask_compact()]``).
+
+        Returns
+        -------
+        (k, na) array
+            Outside the usable voxels a field takes its nearest usable value plus the
+            distance to it (distances keep growing outward, roughly).
+        """
+        values_usable = np.atleast_2d(values_usable)
+        usable_compact = np.flatnonzero(self.usable_mask_compact())
+        full = np.empty((values_usable.shape[0], self.n_active), dtype=values_usable.dtype)
+        full[:, usable_compact] = values_usable
+        outside = np.flatnonzero(~self.usable_mask_compact())
+        full[:, outside] = full[:, self.nearest_usable[outside]] + self.offset_to_usable[outside]
+        return full
+
+    def sample(self, fields, points, chunk=20000):
+        """Trilinear interpolation of compact fields at points.
+
+        Parameters
+        ----------
+        fields : (k, na) float array
+        points : (n, 3) float array
+
+        Returns
+        -------
+        (n, k) float64 array
+            Points outside the active region take the value of the nearest active voxel plus
+            their distance to it.
+        """
+        g = self.grid
+        points = np.asarray(points, dtype=np.float64)
+        out = np.empty((points.shape[0], fields.shape[0]))
+        shape = np.array(g.shape)
+        for s in range(0, points.shape[0], chunk):
+            P = points[s:s + chunk]
+            u = (P - g.origin) / g.spacing
+            base = np.floor(u).astype(np.int64)
+            frac = u - base
+            acc = np.zeros((P.shape[0], fields.shape[0]))
+            wsum = np.zeros(P.shape[0])
+            for corner in range(8):
+                bits = np.array([(corner >> 2) & 1, (corner >> 1) & 1, corner & 1])
+                ijk = base + bits
+                w = np.prod(np.where(bits, frac, 1.0 - frac), axis=1)
+                valid = np.all((ijk >= 0) & (ijk < shape), axis=1)
+                idx = np.full(P.shape[0], -1, dtype=np.int64)
+                idx[valid] = self.index[tuple(ijk[valid].T)]
+                ok = idx >= 0
+                w = np.where(ok, w, 0.0)
+                acc[ok] += w[ok, None] * fields[:, idx[ok]].T
+                wsum += w
+            missing = wsum < 1e-9
+            out[s:s + chunk] = acc / np.where(missing, 1.0, wsum)[:, None]
+            if missing.any():
+                # Far outside: nearest active voxel plus the way there.
+                centers = self.active_centers()
+                from scipy.spatial import cKDTree
+
+                dist, nearest = cKDTree(centers).query(P[missing])
+                out[s:s + chunk][missing] = fields[:, nearest].T + dist[:, None]
+        return out
+
+
+def make_domain(grid: InteriorGrid, V, F, cut_slits=True):
+    """The :class:`VoxelDomain` of a shape's interior grid."""
+    usable = grid.inside.copy()
+    if cut_slits:
+        usable &= ~slit_barriers(grid, V, F)
+    if not usable.any():
+        usable = grid.inside.copy()
+    active = ndimage.binary_dilation(usable, iterations=2)
+    active_ijk = np.argwhere(active)
+    index = np.full(grid.shape, -1, dtype=np.int64)
+    index[tuple(active_ijk.T)] = np.arange(active_ijk.shape[0])
+    # Nearest usable voxel of every voxel (exact Euclidean, in voxel units).
+    dist, nearest = ndimage.distance_transform_edt(~usable, return_indices=True)
+    near_ijk = np.stack([n[active] for n in nearest], axis=1)
+    return VoxelDomain(grid=grid, usable=usable, active=active, index=index,
+                       active_ijk=active_ijk, nearest_usable=index[tuple(near_ijk.T)],
+                       offset_to_usable=dist[active] * grid.spacing)
+
+
+def source_ball_radius(domain: VoxelDomain, centers):
+    """Radius (m,) of a small ball around each centre that contains usable voxels: 1.5 voxels,
+    or enough to reach the nearest usable voxel (a centre on a very thin part)."""
+    from scipy.spatial import cKDTree
+
+    usable_centers = domain.grid.voxel_centers(np.argwhere(domain.usable))
+    dist, _ = cKDTree(usable_centers).query(np.asarray(centers))
+    return np.maximum(1.5 * domain.grid.spacing, dist + 0.5 * domain.grid.spacing)

@@ -1,0 +1,150 @@
+"""The heat method (Crane, Weischedel & Wardetzky 2013) on the voxel interior.
+
+Built from our own grid operators rather than ``igl.heat_geodesics_*``, which returns wrongly
+scaled distances on tetrahedral meshes in libigl 2.6.3 (max 125 on a capsule 2.8 long). Steps:
+heat ``u`` from each centre for a short time ``t = (c h)^2``; the unit field ``X = -grad u /
+|grad u|``; the distance ``phi`` solves ``L phi = div X``. Both linear systems are factored once
+and solved for all centres at once.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+from scipy.sparse.linalg import splu
+
+from .grid import UNREACHABLE, make_domain, source_ball_radius
+
+
+def _axis_edges(domain):
+    """Edges (i, j, axis) between 6-neighbour usable voxels, as compact usable indices."""
+    usable = domain.usable
+    order = np.full(usable.shape, -1, dtype=np.int64)
+    ijk = np.argwhere(usable)
+    order[tuple(ijk.T)] = np.arange(ijk.shape[0])
+    I, J, A = [], [], []
+    for axis in range(3):
+        step = np.zeros(3, dtype=np.int64)
+        step[axis] = 1
+        nb = ijk + step
+        ok = nb[:, axis] < usable.shape[axis]
+        a, b = ijk[ok], nb[ok]
+        j = order[tuple(b.T)]
+        keep = j >= 0
+        I.append(order[tuple(a[keep].T)])
+        J.append(j[keep])
+        A.append(np.full(int(keep.sum()), axis))
+    return np.concatenate(I), np.concatenate(J), np.concatenate(A), ijk
+
+
+def _spd_factor(A):
+    """LU of a symmetric positive definite sparse matrix with a symmetric fill-reducing order
+    (3.5x faster than SuperLU's default on a 32k-voxel grid)."""
+    return splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                options=dict(SymmetricMode=True))
+
+
+class HeatDistance:
+    """Interior distance by the heat method on the usable voxels.
+
+    Parameters
+    ----------
+    V, F : the surface in the unit frame.
+    centers : (m, 3) float64 array
+    grid : InteriorGrid
+    progress : callable or None
+    time_factor : float
+        ``t = (time_factor * h)^2`` with h the voxel size. Factor 1 is Crane et al.'s choice
+        (the mean edge length squared) and measured best in convex solids: mean relative
+        difference from Euclidean 1.6% (sphere) and 0.5% (box) against 2.2%/1.0% for 1.5 and
+        3.6%/2.4% for 3.
+    """
+
+    name = "heat"
+
+    def __init__(self, V, F, centers, grid=None, progress=None, time_factor=1.0,
+                 max_voxels=20000):
+        if grid is None:
+            raise ValueError("heat needs the interior grid")
+        count = int(grid.inside.sum())
+        if count > max_voxels:
+            # Two sparse factorisations grow like n^2 on a 3D grid: a coarser grid of its own
+            # keeps them to seconds, and the heat distance is smooth anyway.
+            from ..volume import voxelize_interior
+
+            longest = float(np.max(np.ptp(np.asarray(V), axis=0)))
+            resolution = int(longest / grid.spacing * (max_voxels / count) ** (1.0 / 3.0))
+            grid = voxelize_interior(V, F, resolution=max(resolution, 16))
+        self.centers = np.asarray(centers, dtype=np.float64)
+        self.domain = d = make_domain(grid, V, F)
+        h = grid.spacing
+        I, J, A, ijk = _axis_edges(d)
+        n = ijk.shape[0]
+        P = grid.voxel_centers(ijk)
+        E = I.size
+        # Edge difference operator D (E x n): (D u)_e = (u_j - u_i) / h; L = D^T D (PSD).
+        D = sp.csr_matrix((np.concatenate([-np.ones(E), np.ones(E)]) / h,
+                           (np.concatenate([np.arange(E)] * 2), np.concatenate([I, J]))),
+                          shape=(E, n))
+        L = (D.T @ D).tocsc()
+        if progress is not None:
+            progress(0.05)
+        t = (time_factor * h) ** 2
+        heat = _spd_factor(sp.identity(n, format="csc") + t * L)
+        # Sources: the voxels inside a small ball around each centre, weighted by proximity.
+        radius = source_ball_radius(d, self.centers)
+        m = self.centers.shape[0]
+        delta = np.zeros((n, m))
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(P)
+        for j, c in enumerate(self.centers):
+            near = tree.query_ball_point(c, radius[j])
+            w = np.maximum(radius[j] - np.linalg.norm(P[near] - c, axis=1), 1e-12)
+            delta[near, j] = w / w.sum()
+        u = heat.solve(delta)
+        if progress is not None:
+            progress(0.4)
+        # Per-voxel gradient by averaging the two axis edges (one-sided at the boundary).
+        du = D @ u  # (E, m)
+        grad = np.zeros((n, 3, m))
+        count = np.zeros((n, 3))
+        for end in (I, J):
+            np.add.at(grad, (end, A), du)
+            np.add.at(count, (end, A), 1.0)
+        grad /= np.maximum(count, 1.0)[:, :, None]
+        norm = np.linalg.norm(grad, axis=1, keepdims=True)
+        X = -grad / np.maximum(norm, 1e-300)
+        # Divergence as the adjoint of D: edge flux = mean of X along the edge's axis.
+        flux = 0.5 * (X[I, A] + X[J, A])  # (E, m)
+        div = D.T @ flux                   # = -div X in the sign convention of L = D^T D
+        if progress is not None:
+            progress(0.6)
+        # L phi = D^T flux (L = D^T D is minus the Laplacian, D^T minus the divergence). L is
+        # singular on each connected piece (constants): pin one voxel per piece, symmetrically.
+        pieces, label = csgraph.connected_components(L, directed=False)
+        _, pin = np.unique(label, return_index=True)
+        keep = np.ones(n)
+        keep[pin] = 0.0
+        Kp = sp.diags(keep)
+        L_pinned = Kp @ L @ Kp + sp.diags(1.0 - keep)
+        div[pin] = 0.0
+        phi = _spd_factor(L_pinned).solve(div)
+        if progress is not None:
+            progress(0.9)
+        # Shift so each centre's own source region sits at its (small) ball distance.
+        values = np.empty((m, n), dtype=np.float32)
+        for j, c in enumerate(self.centers):
+            near = tree.query_ball_point(c, radius[j])
+            e = np.linalg.norm(P - c, axis=1)
+            shift = np.mean(phi[near, j] - e[near])
+            dist = phi[:, j] - shift
+            source_piece = label[near[0]]
+            values[j] = np.where(label == source_piece, np.maximum(dist, 0.0), e + UNREACHABLE)
+        self.fields = d.extend(values)
+        if progress is not None:
+            progress(1.0)
+
+    def __call__(self, points):
+        """Distances (n, m) from every centre to ``points`` (n, 3)."""
+        return self.domain.sample(self.fields, points)
