@@ -10,10 +10,12 @@ from ..errors import IRBFError
 from .euclidean import EuclideanDistance
 from .fmm import FMMDistance
 from .heat import HeatDistance
+from .mvc import MVCDistance
 
 DISTANCE_METHODS = {
     "euclidean": EuclideanDistance,
     "fmm": FMMDistance,
+    "mvc": MVCDistance,
     "heat": HeatDistance,
 }
 

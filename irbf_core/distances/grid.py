@@ -53,8 +53,16 @@ def slit_barriers(grid: InteriorGrid, V, F, samples=3):
     if grid.is_shell:
         return np.zeros_like(grid.inside)  # a shell has no inside/outside to test against
     inside = grid.inside
-    # Only voxels near the surface can see a gap between them and a neighbour.
-    near = inside & (grid.depth <= 2.0 * grid.spacing)
+    # Only voxels near the surface can see a gap between them and a neighbour. The voxel depth
+    # cannot tell: a slit thinner than a voxel holds no outside voxel, so its sides look deep.
+    # The true distance to the surface can.
+    from ..volume import unsigned_distance
+
+    ijk_inside = np.argwhere(inside)
+    reach = np.sqrt(3.0) * grid.spacing
+    dist = unsigned_distance(V, F, grid.voxel_centers(ijk_inside), upper_bound=2.0 * reach)
+    near = np.zeros_like(inside)
+    near[tuple(ijk_inside[dist <= reach].T)] = True
     barrier = np.zeros_like(inside)
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
     for offset in _HALF_NEIGHBOURS:
@@ -136,19 +144,20 @@ class VoxelDomain:
         full[:, outside] = full[:, self.nearest_usable[outside]] + self.offset_to_usable[outside]
         return full
 
-    def sample(self, fields, points, chunk=20000):
+    def sample(self, fields, points, chunk=20000, grow=True):
         """Trilinear interpolation of compact fields at points.
 
         Parameters
         ----------
         fields : (k, na) float array
         points : (n, 3) float array
+        grow : bool
+            For points outside the active region: the value of the nearest active voxel plus
+            the distance to it (distance fields) or just that value (``False``: coordinates).
 
         Returns
         -------
         (n, k) float64 array
-            Points outside the active region take the value of the nearest active voxel plus
-            their distance to it.
         """
         g = self.grid
         points = np.asarray(points, dtype=np.float64)
@@ -180,7 +189,7 @@ class VoxelDomain:
                 from scipy.spatial import cKDTree
 
                 dist, nearest = cKDTree(centers).query(P[missing])
-                out[s:s + chunk][missing] = fields[:, nearest].T + dist[:, None]
+                out[s:s + chunk][missing] = fields[:, nearest].T + (dist[:, None] if grow else 0.0)
         return out
 
 

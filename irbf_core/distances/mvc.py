@@ -1,0 +1,243 @@
+"""Interior distance from barycentric coordinates (Rustamov, Lipman & Funkhouser 2009).
+
+1. A reduced boundary: the surface of the (slit-aware) voxel interior by marching cubes,
+   decimated to about ``boundary_faces`` triangles. It is closed and manifold whatever the
+   input was (open, several parts), which mean value coordinates need.
+2. A boundary distance between its vertices: shortest paths in the visibility graph (two
+   vertices are joined when the segment between them stays inside), i.e. interior geodesics
+   restricted to the boundary.
+3. An embedding ``f_i`` of the boundary vertices by classical MDS of those distances.
+4. Its extension inside with 3D mean value coordinates (Ju, Schaefer & Warren 2005):
+   ``F(p) = sum_i lambda_i(p) f_i``, and ``d_I(p, q) = ||F(p) - F(q)||``.
+
+MVC reproduce linear functions, so in a convex solid (where the boundary distance is Euclidean
+and MDS returns the positions) the result is exactly the Euclidean distance.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from .grid import UNREACHABLE, make_domain
+
+_EPS = 1e-9
+
+
+def mean_value_coordinates(P, V, F, chunk=128):
+    """3D mean value coordinates of points with respect to a closed triangle mesh.
+
+    Parameters
+    ----------
+    P : (n, 3) float64 array
+    V : (nv, 3) float64 array
+    F : (nf, 3) int array
+        A closed surface.
+    chunk : int
+        Points per vectorised block (memory ~ chunk * nf * 100 bytes).
+
+    Returns
+    -------
+    (n, nv) float64 array
+        Rows sum to one and reproduce linear functions: ``lambda @ V == P``.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    nv, nf = V.shape[0], F.shape[0]
+    T = V[F]  # (nf, 3, 3)
+    scatter = sp.csr_matrix((np.ones(3 * nf), (np.arange(3 * nf), F.reshape(-1))), shape=(3 * nf, nv))
+    out = np.empty((P.shape[0], nv))
+    nxt, prv = [1, 2, 0], [2, 0, 1]
+    for s in range(0, P.shape[0], chunk):
+        x = P[s:s + chunk]
+        U = T[None] - x[:, None, None, :]               # (c, nf, 3, 3)
+        d = np.linalg.norm(U, axis=3)                   # (c, nf, 3)
+        at_vertex = d < _EPS
+        d = np.maximum(d, _EPS)
+        u = U / d[..., None]
+        l = np.linalg.norm(u[:, :, nxt] - u[:, :, prv], axis=3)
+        theta = 2.0 * np.arcsin(np.clip(l / 2.0, 0.0, 1.0))
+        h = theta.sum(axis=2) / 2.0                     # (c, nf)
+        sin_t = np.sin(theta)
+        on_face = np.pi - h < 1e-7
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = (2.0 * np.sin(h)[..., None] * np.sin(h[..., None] - theta)
+                 / (sin_t[:, :, nxt] * sin_t[:, :, prv])) - 1.0
+            sign = np.sign(np.linalg.det(u))[..., None]
+            s_ = sign * np.sqrt(np.maximum(1.0 - c * c, 0.0))
+            w = ((theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt])
+                 / (d * sin_t[:, :, nxt] * s_[:, :, prv]))
+        coplanar = np.any(np.abs(s_) <= _EPS, axis=2)   # x in the plane, outside the triangle
+        w = np.where((coplanar & ~on_face)[..., None], 0.0, w)
+        # x on a triangle: barycentric weights of that triangle only.
+        bary = sin_t * d[:, :, prv] * d[:, :, nxt]
+        w = np.where(on_face[..., None], bary, w)
+        w = np.where(np.isfinite(w), w, 0.0)
+        W = (scatter.T @ w.reshape(w.shape[0], -1).T).T  # (c, nv)
+        special = on_face.any(axis=1) | at_vertex.any(axis=(1, 2))
+        if special.any():
+            for r in np.flatnonzero(special):
+                row = np.zeros(nv)
+                if at_vertex[r].any():
+                    f, k = np.argwhere(at_vertex[r])[0]
+                    row[F[f, k]] = 1.0
+                else:
+                    f = np.flatnonzero(on_face[r])[0]
+                    row[F[f]] = bary[r, f]
+                W[r] = row
+        out[s:s + chunk] = W / W.sum(axis=1, keepdims=True)
+    return out
+
+
+def reduced_boundary(domain, boundary_faces):
+    """Closed surface (V, F) of the usable voxels, decimated to about ``boundary_faces``."""
+    import igl
+    from skimage.measure import marching_cubes
+
+    g = domain.grid
+    volume = np.pad(domain.usable.astype(np.float64), 1)
+    mv, mf, _, _ = marching_cubes(volume, 0.5)
+    mv = (mv - 1.0) * g.spacing + g.origin
+    mf = mf[:, ::-1].astype(np.int64)  # outward orientation
+    if mf.shape[0] > boundary_faces:
+        try:
+            U, G, _, _ = igl.decimate(mv, mf, int(boundary_faces))
+            if G.shape[0] >= 4:
+                return np.asarray(U), np.asarray(G, dtype=np.int64)
+        except Exception:  # decimation refuses some non-manifold corner cases: keep the full one
+            pass
+    return mv, mf
+
+
+def visibility_distances(BV, BF, samples=6, inside_threshold=0.4):
+    """All-pairs shortest paths (nb, nb) through the segments between boundary vertices that
+    stay inside the surface (BV, BF); ``inf`` between parts that do not connect."""
+    import igl
+
+    n = BV.shape[0]
+    I, J = np.triu_indices(n, 1)
+    ts = (np.arange(samples) + 1.0) / (samples + 1.0)
+    visible = np.ones(I.size, dtype=bool)
+    step = 200000
+    for s in range(0, I.size, step):
+        a, b = BV[I[s:s + step]], BV[J[s:s + step]]
+        Q = (a[:, None] + ts[None, :, None] * (b - a)[:, None]).reshape(-1, 3)
+        w = igl.fast_winding_number(BV, BF, Q).reshape(-1, samples)
+        # Segments along the surface see w = 0.5: the lenient threshold keeps them; a gap
+        # between parts gives w near 0.
+        visible[s:s + step] = np.all(np.abs(w) > inside_threshold, axis=1)
+    length = np.linalg.norm(BV[I] - BV[J], axis=1)
+    G = sp.csr_matrix((length[visible], (I[visible], J[visible])), shape=(n, n))
+    return csgraph.shortest_path(G, method="D", directed=False)
+
+
+def mds_embedding(D, max_dims=32, rel_tol=1e-6):
+    """Classical MDS of a distance matrix (n, n) with finite entries: (n, k) coordinates."""
+    n = D.shape[0]
+    J = np.eye(n) - 1.0 / n
+    B = -0.5 * J @ (D * D) @ J
+    values, vectors = np.linalg.eigh(B)
+    order = np.argsort(values)[::-1][:max_dims]
+    values, vectors = values[order], vectors[:, order]
+    keep = values > rel_tol * values[0]
+    return vectors[:, keep] * np.sqrt(values[keep])
+
+
+class MVCDistance:
+    """Interior distance by barycentric embedding (see the module docstring).
+
+    Parameters
+    ----------
+    V, F : the surface in the unit frame.
+    centers : (m, 3) float64 array
+    grid : InteriorGrid
+    progress : callable or None
+    boundary_faces : int
+        Size of the reduced boundary.
+    max_voxels : int
+        The embedding is evaluated on the voxels of a grid with at most this many inside
+        voxels (coarser than the main grid when needed) and interpolated from there.
+    """
+
+    name = "mvc"
+
+    def __init__(self, V, F, centers, grid=None, progress=None, boundary_faces=1500,
+                 max_voxels=6000):
+        if grid is None:
+            raise ValueError("mvc needs the interior grid")
+        count = int(grid.inside.sum())
+        if count > max_voxels:
+            from ..volume import voxelize_interior
+
+            longest = float(np.max(np.ptp(np.asarray(V), axis=0)))
+            resolution = int(longest / grid.spacing * (max_voxels / count) ** (1.0 / 3.0))
+            grid = voxelize_interior(V, F, resolution=max(resolution, 16))
+        self.domain = d = make_domain(grid, V, F)
+        BV, BF = reduced_boundary(d, boundary_faces)
+        if progress is not None:
+            progress(0.05)
+        # Parts of the reduced boundary: each part is embedded on its own, and parts are set
+        # UNREACHABLE apart along extra axes.
+        n_parts, part_of_vertex = csgraph.connected_components(
+            sp.csr_matrix((np.ones(BF.size), (np.repeat(BF[:, 0], 3), BF.reshape(-1))),
+                          shape=(BV.shape[0],) * 2), directed=False)
+        D = visibility_distances(BV, BF)
+        if progress is not None:
+            progress(0.25)
+        blocks, dims = [], 0
+        for k in range(n_parts):
+            idx = np.flatnonzero(part_of_vertex == k)
+            Dk = D[np.ix_(idx, idx)]
+            Dk = np.where(np.isfinite(Dk), Dk, Dk[np.isfinite(Dk)].max(initial=0.0) * 2.0)
+            Ek = mds_embedding(Dk)
+            blocks.append((idx, Ek))
+            dims = max(dims, Ek.shape[1])
+        f = np.zeros((BV.shape[0], dims + (n_parts if n_parts > 1 else 0)))
+        for k, (idx, Ek) in enumerate(blocks):
+            f[np.ix_(idx, np.arange(Ek.shape[1]))] = Ek
+            if n_parts > 1:
+                f[idx, dims + k] = UNREACHABLE / np.sqrt(2.0)
+        # Evaluated on the usable voxels only (inside the reduced boundary, where MVC
+        # interpolate); the other active voxels, across slits or outside, copy their nearest
+        # usable voxel, so a point in a gap belongs to its own side.
+        P = d.grid.voxel_centers(d.active_ijk[d.usable_mask_compact()])
+        import igl
+
+        if n_parts > 1:
+            wn = np.stack([igl.fast_winding_number(BV, BF[part_of_vertex[BF[:, 0]] == k], P)
+                           for k in range(n_parts)], axis=1)
+            part_of_point = np.argmax(np.abs(wn), axis=1)
+        else:
+            part_of_point = np.zeros(P.shape[0], dtype=np.int64)
+        embedding = np.empty((P.shape[0], f.shape[1]))
+        for k in range(n_parts):
+            rows = np.flatnonzero(part_of_point == k)
+            faces = BF[part_of_vertex[BF[:, 0]] == k]
+            used = np.unique(faces)
+            local = np.full(BV.shape[0], -1, dtype=np.int64)
+            local[used] = np.arange(used.size)
+            for s in range(0, rows.size, 2048):
+                r = rows[s:s + 2048]
+                lam = mean_value_coordinates(P[r], BV[used], local[faces])
+                embedding[r] = lam @ f[used]
+                if progress is not None:
+                    progress(0.25 + 0.7 * min(1.0, (s + r.size) / max(P.shape[0], 1)))
+        full = np.empty((d.n_active, embedding.shape[1]))
+        usable = d.usable_mask_compact()
+        full[usable] = embedding
+        full[~usable] = full[d.nearest_usable[~usable]]
+        self.fields = full.T.copy()  # (k, na)
+        self.centers = np.asarray(centers, dtype=np.float64)
+        self.center_embedding = d.sample(self.fields, self.centers, grow=False)
+        self.boundary = (BV, BF)
+        if progress is not None:
+            progress(1.0)
+
+    def __call__(self, points):
+        """Distances (n, m) from every centre to ``points`` (n, 3)."""
+        E = self.domain.sample(self.fields, points, grow=False)
+        C = self.center_embedding
+        d2 = (np.einsum("ij,ij->i", E, E)[:, None] - 2.0 * E @ C.T
+              + np.einsum("ij,ij->i", C, C)[None, :])
+        return np.sqrt(np.maximum(d2, 0.0))
