@@ -1,9 +1,12 @@
-"""The IRBF basis: an affine part plus normalised inverse multiquadrics of interior distance.
+"""The IRBF basis: an affine part plus a normalised kernel of interior distance.
 
 Row of a point p (length K = m + 4)::
 
     beta(p) = [p_x, p_y, p_z, 1, phi_1(p), ..., phi_m(p)]
-    phi_j(p) = Phi(d_I(p, c_j)) / sum_l Phi(d_I(p, c_l)),   Phi(r) = 1 / sqrt(r^2 + h^2)
+    phi_j(p) = Phi(d_I(p, c_j)) / sum_l Phi(d_I(p, c_l))
+
+with the paper's inverse multiquadric ``Phi(r) = 1 / sqrt(r^2 + h^2)`` or a Gaussian
+``Phi(r) = exp(-(r/h)^2)`` (see :func:`gaussian` for why).
 
 The normalisation makes the phi sum to one (constants reproduced); the affine part makes every
 affine map exact: with ``X = [A^T; t^T; 0]``, ``beta(p) @ X = A p + t``.
@@ -15,27 +18,59 @@ import numpy as np
 AFFINE_ROWS = 4
 
 
+KERNELS = ("gaussian", "imq")
+
+
 def inverse_multiquadric(r, h):
-    """``Phi(r) = 1 / sqrt(r^2 + h^2)`` elementwise; regular everywhere for ``h > 0``."""
+    """``Phi(r) = 1 / sqrt(r^2 + h^2)`` elementwise (the paper's kernel); regular for ``h > 0``."""
     r = np.asarray(r)
     return 1.0 / np.sqrt(r * r + h * h)
 
 
-def normalized_rbf(D, h, dtype=np.float64):
-    """Normalised inverse multiquadrics ``phi`` (n, m) from distances ``D`` (n, m).
+def gaussian(r, h):
+    """``Phi(r) = exp(-(r / h)^2)`` elementwise.
 
-    Rows sum to one. ``dtype=float32`` halves the memory of a large evaluation matrix.
+    Offered beside the paper's inverse multiquadric because its tails vanish: a part far away
+    through the interior gets no weight at all, where the 1/r tail of the inverse multiquadric,
+    summed over many centres, keeps giving it a share (measured in docs/distances.md).
     """
-    Phi = inverse_multiquadric(np.asarray(D, dtype=np.float64), h)
+    r = np.asarray(r)
+    return np.exp(-(r / h) ** 2)
+
+
+def rbf_kernel(r, h, kernel="gaussian"):
+    """The kernel ``Phi`` named ``kernel`` (one of :data:`KERNELS`) at distances ``r``."""
+    if kernel == "imq":
+        return inverse_multiquadric(r, h)
+    if kernel == "gaussian":
+        return gaussian(r, h)
+    raise ValueError(f"unknown kernel '{kernel}' (use one of: {', '.join(KERNELS)})")
+
+
+def normalized_rbf(D, h, dtype=np.float64, kernel="gaussian"):
+    """Normalised kernel values ``phi`` (n, m) from distances ``D`` (n, m).
+
+    Rows sum to one. A point whose every centre is out of reach of a Gaussian (all values
+    underflow) falls back to its nearest centres, so the normalisation is always defined.
+    ``dtype=float32`` halves the memory of a large evaluation matrix.
+    """
+    D = np.asarray(D, dtype=np.float64)
+    if kernel == "gaussian":
+        # Shift by the nearest centre before exponentiating: exp(-(d^2 - d_min^2) / h^2) has
+        # the same normalised rows and never underflows for the nearest centre.
+        D2 = D * D
+        Phi = np.exp(-(D2 - D2.min(axis=1, keepdims=True)) / (h * h))
+    else:
+        Phi = rbf_kernel(D, h, kernel)
     Phi /= Phi.sum(axis=1, keepdims=True)
     return Phi.astype(dtype, copy=False)
 
 
-def irbf_basis(points, D, h):
+def irbf_basis(points, D, h, kernel="gaussian"):
     """Full basis rows ``beta`` (n, m + 4) of ``points`` (n, 3) with centre distances ``D`` (n, m)."""
     points = np.asarray(points, dtype=np.float64)
     n = points.shape[0]
-    return np.hstack([points, np.ones((n, 1)), normalized_rbf(D, h)])
+    return np.hstack([points, np.ones((n, 1)), normalized_rbf(D, h, kernel=kernel)])
 
 
 def reduced_rbf_directions(phi_blocks, rank_tol=1e-4):

@@ -14,7 +14,8 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-from .basis import AFFINE_ROWS, evaluate, identity_coefficients, normalized_rbf, reduced_rbf_directions
+from .basis import (AFFINE_ROWS, KERNELS, evaluate, identity_coefficients, normalized_rbf,
+                    reduced_rbf_directions)
 from .distances import DISTANCE_METHODS, make_interior_distance
 from .errors import IRBFError
 from .frame import UnitFrame
@@ -47,6 +48,7 @@ class IRBFParams:
     max_overlap: float = 0.5
     min_sphere_radius: float = 0.004
     max_spheres: int = 200
+    kernel: str = "gaussian"
     h: float = 0.2
     lam: float = 1e-8
     rank_tol: float = 1e-5
@@ -59,7 +61,8 @@ class IRBFParams:
     def check(self):
         """Raise IRBFError on a value the pipeline cannot use."""
         choices = {"distance": tuple(DISTANCE_METHODS), "sampling": SAMPLING_METHODS,
-                   "sphere_method": SPHERE_METHODS, "constraint_mode": CONSTRAINT_MODES}
+                   "sphere_method": SPHERE_METHODS, "constraint_mode": CONSTRAINT_MODES,
+                   "kernel": KERNELS}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise IRBFError(f"{name} '{getattr(self, name)}' is not one of: {', '.join(allowed)}")
@@ -169,11 +172,12 @@ class Deformer:
         progress.report("basis", 1.0)
 
     def _set_basis(self, D_plus, D_minus, D_vertices, plus, minus):
-        h = self.params.h
+        h, kernel = self.params.h, self.params.kernel
         self._D_structure = (D_plus, D_minus)
         self._D_vertices = D_vertices
-        phi_plus, phi_minus = normalized_rbf(D_plus, h), normalized_rbf(D_minus, h)
-        phi_vertices = normalized_rbf(D_vertices, h)
+        phi_plus = normalized_rbf(D_plus, h, kernel=kernel)
+        phi_minus = normalized_rbf(D_minus, h, kernel=kernel)
+        phi_vertices = normalized_rbf(D_vertices, h, kernel=kernel)
         # Coefficients live in the numerically expressible directions a = W z (see
         # reduced_rbf_directions); every matrix below is in z.
         self.rbf_directions = reduced_rbf_directions([phi_vertices, phi_plus, phi_minus],
@@ -221,7 +225,7 @@ class Deformer:
         if heavy:
             raise IRBFError(f"changing {', '.join(heavy)} needs a new Deformer (precomputation)")
         new = replace(self.params, **changes).check()
-        if new.h != self.params.h or new.rank_tol != self.params.rank_tol:
+        if (new.h, new.rank_tol, new.kernel) != (self.params.h, self.params.rank_tol, self.params.kernel):
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self.params = new
             self._set_basis(*self._D_structure, self._D_vertices, plus, minus)
@@ -368,7 +372,8 @@ class Deformer:
         out = np.empty_like(P)
         for s in range(0, P.shape[0], chunk):
             part = P[s:s + chunk]
-            phi = normalized_rbf(self.distance(part), self.params.h) @ self.rbf_directions
+            phi = normalized_rbf(self.distance(part), self.params.h,
+                                 kernel=self.params.kernel) @ self.rbf_directions
             out[s:s + chunk] = evaluate(part, phi, self.X)
         return self.frame.from_unit(out)
 

@@ -46,8 +46,15 @@ class FMMDistance:
         values = np.empty((self.centers.shape[0], P_usable.shape[0]), dtype=np.float32)
         for j, c in enumerate(self.centers):
             euclid = np.linalg.norm(P_box - c, axis=1)
-            phi = np.ma.MaskedArray((euclid - radius[j]).reshape(mask.shape), mask)
-            front = skfmm.distance(phi, dx=grid.spacing, order=order)
+            for _ in range(4):
+                phi = np.ma.MaskedArray((euclid - radius[j]).reshape(mask.shape), mask)
+                try:
+                    front = skfmm.distance(phi, dx=grid.spacing, order=order)
+                    break
+                except ValueError:  # the ball holds no usable voxel with a usable neighbour
+                    radius[j] *= 2.0
+            else:
+                front = np.ma.MaskedArray(np.zeros(mask.shape), np.ones(mask.shape, bool))
             reached = ~np.ma.getmaskarray(front).reshape(-1)[usable_in_box]
             dist = np.ma.getdata(front).reshape(-1)[usable_in_box] + radius[j]
             e = euclid[usable_in_box]

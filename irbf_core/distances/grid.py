@@ -193,11 +193,22 @@ class VoxelDomain:
         return out
 
 
-def make_domain(grid: InteriorGrid, V, F, cut_slits=True):
-    """The :class:`VoxelDomain` of a shape's interior grid."""
+def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
+    """The :class:`VoxelDomain` of a shape's interior grid.
+
+    Pieces of fewer than ``min_piece`` voxels (crumbs that barriers cut off) are dropped: a
+    front started there could not leave them.
+    """
     usable = grid.inside.copy()
     if cut_slits:
         usable &= ~slit_barriers(grid, V, F)
+    labels, count = ndimage.label(usable)
+    if count > 1:
+        sizes = np.bincount(labels.reshape(-1))
+        small = np.flatnonzero(sizes < min_piece)
+        small = small[small > 0]
+        if small.size and small.size < count:
+            usable &= ~np.isin(labels, small)
     if not usable.any():
         usable = grid.inside.copy()
     active = ndimage.binary_dilation(usable, iterations=2)
