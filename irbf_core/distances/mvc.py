@@ -202,12 +202,13 @@ class MVCDistance:
         # interpolate); the other active voxels, across slits or outside, copy their nearest
         # usable voxel, so a point in a gap belongs to its own side.
         P = d.grid.voxel_centers(d.active_ijk[d.usable_mask_compact()])
-        import igl
 
         if n_parts > 1:
-            wn = np.stack([igl.fast_winding_number(BV, BF[part_of_vertex[BF[:, 0]] == k], P)
-                           for k in range(n_parts)], axis=1)
-            part_of_point = np.argmax(np.abs(wn), axis=1)
+            # The part of the nearest boundary vertex: unambiguous, where a winding number is
+            # not for voxels that decimation left just outside the reduced boundary.
+            from scipy.spatial import cKDTree
+
+            part_of_point = part_of_vertex[cKDTree(BV).query(P)[1]]
         else:
             part_of_point = np.zeros(P.shape[0], dtype=np.int64)
         embedding = np.empty((P.shape[0], f.shape[1]))

@@ -1,0 +1,123 @@
+"""Interior distances against ground truth: convex solids, a U, two nearly touching parts."""
+import numpy as np
+import pytest
+import trimesh
+
+from irbf_core import Deformer, Handle, IRBFParams
+from irbf_core.distances import DISTANCE_METHODS, make_interior_distance
+from irbf_core.distances.grid import UNREACHABLE
+from irbf_core.frame import UnitFrame
+from irbf_core.sampling import sample_centers
+from irbf_core.shapes import tuning_fork, u_shape, u_tip_path_length
+from irbf_core.volume import voxelize_interior, winding_number_inside
+
+VOLUME_METHODS = ["fmm", "heat", "mvc"]
+
+
+def unit(V, F, resolution=64):
+    frame = UnitFrame.of(V)
+    Vn = frame.to_unit(V)
+    return frame, Vn, voxelize_interior(Vn, F, resolution=resolution)
+
+
+@pytest.fixture(scope="module", params=["sphere", "box"])
+def convex(request):
+    m = (trimesh.creation.icosphere(subdivisions=4) if request.param == "sphere"
+         else trimesh.creation.box(extents=[1.0, 0.7, 0.5]))
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)
+    frame, Vn, grid = unit(V, F)
+    C = sample_centers(Vn, F, 16)
+    rng = np.random.default_rng(0)
+    P = rng.uniform(Vn.min(0), Vn.max(0), (3000, 3))
+    P = np.vstack([P[winding_number_inside(Vn, F, P)], Vn[::5]])
+    return Vn, F, grid, C, P
+
+
+@pytest.mark.parametrize("method", VOLUME_METHODS)
+def test_convex_solids_match_euclidean(convex, method):
+    Vn, F, grid, C, P = convex
+    D = make_interior_distance(method, Vn, F, C, grid=grid)(P)
+    E = np.linalg.norm(P[:, None] - C[None], axis=2)
+    far = E > 0.05  # at a few voxels from a centre the grid cannot be exact
+    assert D.shape == (P.shape[0], C.shape[0]) and np.all(np.isfinite(D)) and np.all(D >= 0)
+    assert np.mean(np.abs(D - E)[far] / E[far]) <= 0.03
+
+
+@pytest.fixture(scope="module")
+def u():
+    V, F = u_shape()
+    frame, Vn, grid = unit(V, F)
+    tips = frame.to_unit(np.array([[-0.35, 0.15, 1.2], [0.35, 0.15, 1.2]]))
+    return Vn, F, grid, tips, u_tip_path_length() / frame.scale
+
+
+@pytest.mark.parametrize("method", VOLUME_METHODS)
+def test_u_shape_tip_distance_goes_through_the_body(u, method):
+    Vn, F, grid, tips, truth = u
+    d = make_interior_distance(method, Vn, F, tips[:1], grid=grid)(tips[1:])[0, 0]
+    assert abs(d - truth) <= 0.05 * truth
+
+
+def test_euclidean_cuts_across_the_u(u):
+    Vn, F, grid, tips, truth = u
+    d = make_interior_distance("euclidean", Vn, F, tips[:1], grid=grid)(tips[1:])[0, 0]
+    assert d < 0.5 * truth  # the contrast that motivates interior distances
+
+
+@pytest.fixture(scope="module")
+def fork():
+    V, F = tuning_fork(gap=0.02)  # the gap is 1.2% of the diagonal
+    frame, Vn, grid = unit(V, F)
+    sides = frame.to_unit(np.array([[-0.01, 0.125, 1.5], [0.01, 0.125, 1.5]]))
+    return V, F, Vn, grid, sides
+
+
+@pytest.mark.parametrize("method", VOLUME_METHODS)
+def test_gap_between_touching_parts_is_not_bridged(fork, method):
+    V, F, Vn, grid, sides = fork
+    d = make_interior_distance(method, Vn, F, sides[:1], grid=grid)(sides[1:])[0, 0]
+    assert d >= 5.0 * np.linalg.norm(sides[0] - sides[1])
+
+
+def lifted_other_tip(V, F, distance):
+    base = np.flatnonzero(V[:, 2] < 0.3)
+    left = np.flatnonzero((V[:, 2] > 1.45) & (V[:, 0] < 0))
+    right = np.flatnonzero((V[:, 2] > 1.45) & (V[:, 0] > 0))
+    lift = 0.3
+    T = np.eye(4)
+    T[1, 3] = lift
+    d = Deformer(V, F, IRBFParams(distance=distance))
+    d.set_handles([Handle(base), Handle(left, T)])
+    d.solve(100)
+    U = d.vertices()
+    assert np.abs(U[left] - V[left] - [0, lift, 0]).max() < 0.005
+    return np.linalg.norm(U[right] - V[right], axis=1).max() / lift
+
+
+def test_fmm_keeps_the_other_prong_still(fork):
+    V, F, *_ = fork
+    assert lifted_other_tip(V, F, "fmm") <= 0.03
+
+
+def test_euclidean_drags_the_other_prong_along(fork):
+    V, F, *_ = fork
+    assert lifted_other_tip(V, F, "euclidean") > 0.5
+
+
+@pytest.mark.parametrize("method", VOLUME_METHODS)
+def test_separate_parts_are_out_of_reach(method):
+    a = trimesh.creation.icosphere(subdivisions=3)
+    b = trimesh.creation.icosphere(subdivisions=3)
+    b.apply_translation([2.5, 0, 0])
+    V = np.vstack([a.vertices, b.vertices])
+    F = np.vstack([a.faces, b.faces + len(a.vertices)])
+    frame, Vn, grid = unit(V, F, resolution=48)
+    C = Vn[[0]]  # on the first ball
+    d = make_interior_distance(method, Vn, F, C, grid=grid)
+    other = d(Vn[len(a.vertices):][::20])
+    euclid = np.linalg.norm(Vn[len(a.vertices):][::20] - C, axis=1)
+    assert np.all(other[:, 0] >= euclid + 0.5 * UNREACHABLE)
+
+
+def test_every_method_is_registered():
+    assert set(DISTANCE_METHODS) == {"euclidean", "fmm", "heat", "mvc"}
