@@ -55,6 +55,8 @@ def _build_parser():
     pose.add_argument("--report", help="write a JSON report of sizes, errors and timings here")
     pose.add_argument("-o", "--output", required=True, help="output mesh; format by extension")
     pose.add_argument("--force", action="store_true", help="allow the output to replace the input mesh")
+    pose.add_argument("--no-cache", action="store_true",
+                      help="recompute instead of reusing the on-disk precomputation")
     pose.add_argument("--quiet", action="store_true", help="no progress on stderr")
     pose.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
     return ap
@@ -87,7 +89,7 @@ def cmd_pose(args):
                         constraint_mode=args.constraints)
     progress = None if args.quiet else _progress_printer(sys.stderr)
     t = time.perf_counter()
-    deformer = Deformer(V, F, params, progress=progress)
+    deformer = Deformer(V, F, params, progress=progress, cache=not args.no_cache)
     timings["precompute"] = time.perf_counter() - t
     deformer.set_handles(handles)
     t = time.perf_counter()
@@ -114,6 +116,7 @@ def cmd_pose(args):
         "boundary_edges": boundary_edge_count(F),
         "energy": deformer.energy(),
         "params": deformer.params.to_dict(),
+        "cache_hit": bool(deformer.cache_hit),
         "timings_s": timings,
     }
     if args.report:

@@ -9,6 +9,7 @@
 """
 from __future__ import annotations
 
+import hashlib
 import time
 from dataclasses import asdict, dataclass, fields, replace
 
@@ -105,6 +106,10 @@ class Deformer:
         ``progress(fraction, stage)``; returning False cancels (raises Cancelled).
     density : (n,) float array or None
         Per-vertex centre density for ``sampling="adaptive"``.
+    cache : bool or path
+        Reuse the precomputation stored on disk for this mesh and these settings (and store
+        it after computing it). ``True`` uses the platform's cache folder (or
+        ``$IRBF_CACHE_DIR``), a path another folder, ``False`` bypasses the cache.
 
     Attributes
     ----------
@@ -114,14 +119,14 @@ class Deformer:
         Seconds spent in each precomputation stage and in the last factor and solve.
     """
 
-    def __init__(self, V, F, params=None, progress=None, density=None):
+    def __init__(self, V, F, params=None, progress=None, density=None, cache=False):
         self.params = (params or IRBFParams()).check()
         self.V, self.F = validate_mesh(V, F)
         self.frame = UnitFrame.of(self.V)
         self.Vn = self.frame.to_unit(self.V)
         self.timings = {}
         self._precompute(Progress(progress, [("volume", 2), ("spheres", 2), ("centers", 1),
-                                             ("distances", 4), ("basis", 1)]), density)
+                                             ("distances", 4), ("basis", 1)]), density, cache)
         self.X = identity_coefficients(self.rank)
         self._quaternions = identity_quaternions(len(self.spheres))
         self._cold = True
@@ -134,9 +139,25 @@ class Deformer:
         self._solver = None
 
     # ----------------------------------------------------------------- precomputation
-    def _precompute(self, progress, density):
+    def _precompute(self, progress, density, cache):
         p = self.params
         clock = time.perf_counter
+        key = None
+        if cache:
+            from .cache import cache_key, load_entry
+
+            t = clock()
+            settings = {k: getattr(p, k) for k in IRBFParams.PRECOMPUTE_KEYS}
+            extra = None if density is None else np.asarray(density, dtype=np.float64)
+            key = cache_key(self.V, self.F, {**settings, "density": None if extra is None
+                                             else hashlib.sha256(extra.tobytes()).hexdigest()})
+            arrays = load_entry(key, None if cache is True else cache)
+            if arrays is not None and self._restore(arrays):
+                self.timings = {"cache_load": clock() - t}
+                self.cache_hit = True
+                progress.report("basis", 1.0)
+                return
+        self.cache_hit = False
         t = clock()
         progress.report("volume", 0.0)
         self.grid = voxelize_interior(self.Vn, self.F, resolution=p.grid_resolution)
@@ -163,13 +184,65 @@ class Deformer:
         D_plus = self.distance(plus.reshape(-1, 3))
         D_minus = self.distance(minus.reshape(-1, 3))
         D_vertices = self.distance(self.Vn)
+        # Distances are kept at float32 precision (1e-7 relative, far below any grid's error)
+        # in this path and in the cache alike, so a cached open gives the same pose bit for bit.
+        D_plus, D_minus, D_vertices = (D.astype(np.float32).astype(np.float64)
+                                       for D in (D_plus, D_minus, D_vertices))
         self.timings["distances"] = clock() - t
 
         t = clock()
         progress.report("basis", 0.0)
         self._set_basis(D_plus, D_minus, D_vertices, plus, minus)
         self.timings["basis"] = clock() - t
+        if key is not None:
+            from .cache import save_entry
+
+            t = clock()
+            save_entry(key, self._cache_arrays(), None if cache is True else cache)
+            self.timings["cache_save"] = clock() - t
         progress.report("basis", 1.0)
+
+    def _cache_arrays(self):
+        from .distances import distance_to_arrays
+
+        g = self.grid
+        arrays = {"grid_origin": g.origin, "grid_spacing": np.array(g.spacing),
+                  "grid_inside": g.inside, "grid_depth": g.depth.astype(np.float32),
+                  "grid_is_shell": np.array(g.is_shell),
+                  "grid_shell_thickness": np.array(g.shell_thickness),
+                  "sphere_centers": self.spheres.centers, "sphere_radii": self.spheres.radii,
+                  "centers": self.centers,
+                  "D_plus": self._D_structure[0].astype(np.float32),
+                  "D_minus": self._D_structure[1].astype(np.float32),
+                  "D_vertices": self._D_vertices.astype(np.float32)}
+        arrays.update({"distance/" + k: v for k, v in distance_to_arrays(self.distance).items()})
+        return arrays
+
+    def _restore(self, a):
+        """Set the precomputation from cached arrays; False when they do not fit this mesh."""
+        from .distances import distance_from_arrays
+        from .spheres import Spheres
+        from .volume import InteriorGrid
+
+        try:
+            if a["D_vertices"].shape[0] != self.V.shape[0]:
+                return False
+            self.grid = InteriorGrid(origin=a["grid_origin"], spacing=float(a["grid_spacing"]),
+                                     inside=a["grid_inside"].astype(bool),
+                                     depth=a["grid_depth"].astype(np.float64),
+                                     is_shell=bool(a["grid_is_shell"]),
+                                     shell_thickness=float(a["grid_shell_thickness"]))
+            self.spheres = Spheres(a["sphere_centers"], a["sphere_radii"])
+            self.centers = a["centers"]
+            self.distance = distance_from_arrays(
+                self.params.distance,
+                {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")})
+            plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
+            self._set_basis(a["D_plus"].astype(np.float64), a["D_minus"].astype(np.float64),
+                            a["D_vertices"].astype(np.float64), plus, minus)
+            return True
+        except (KeyError, ValueError, IndexError):
+            return False
 
     def _set_basis(self, D_plus, D_minus, D_vertices, plus, minus):
         h, kernel = self.params.h, self.params.kernel

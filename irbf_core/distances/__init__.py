@@ -6,6 +6,8 @@
 """
 from __future__ import annotations
 
+import numpy as np
+
 from ..errors import IRBFError
 from .euclidean import EuclideanDistance
 from .fmm import FMMDistance
@@ -46,3 +48,51 @@ def make_interior_distance(name, V, F, centers, grid=None, progress=None, **opti
     except KeyError:
         raise IRBFError(f"unknown distance '{name}' (use one of: {', '.join(DISTANCE_METHODS)})") from None
     return cls(V, F, centers, grid=grid, progress=progress, **options)
+
+
+def distance_to_arrays(distance):
+    """The state of a distance object as a dict of arrays (for the cache)."""
+    out = {"centers": np.asarray(distance.centers)}
+    domain = getattr(distance, "domain", None)
+    if domain is not None:
+        g = domain.grid
+        out.update({"grid_origin": g.origin, "grid_spacing": np.array(g.spacing),
+                    "grid_inside": g.inside, "grid_depth": g.depth.astype(np.float32),
+                    "grid_is_shell": np.array(g.is_shell),
+                    "grid_shell_thickness": np.array(g.shell_thickness),
+                    "usable": domain.usable, "active_ijk": domain.active_ijk.astype(np.int32),
+                    "nearest_usable": domain.nearest_usable,
+                    "offset_to_usable": domain.offset_to_usable, "fields": distance.fields})
+    if hasattr(distance, "center_embedding"):
+        out["center_embedding"] = distance.center_embedding
+    return out
+
+
+def distance_from_arrays(name, arrays):
+    """Rebuild a distance object saved by :func:`distance_to_arrays`."""
+    from ..volume import InteriorGrid
+    from .grid import VoxelDomain
+
+    cls = DISTANCE_METHODS[name]
+    obj = cls.__new__(cls)
+    obj.centers = np.asarray(arrays["centers"], dtype=np.float64)
+    if "fields" in arrays:
+        grid = InteriorGrid(origin=np.asarray(arrays["grid_origin"], dtype=np.float64),
+                            spacing=float(arrays["grid_spacing"]),
+                            inside=np.asarray(arrays["grid_inside"], dtype=bool),
+                            depth=np.asarray(arrays["grid_depth"], dtype=np.float64),
+                            is_shell=bool(arrays["grid_is_shell"]),
+                            shell_thickness=float(arrays["grid_shell_thickness"]))
+        active_ijk = np.asarray(arrays["active_ijk"], dtype=np.int64)
+        active = np.zeros(grid.shape, dtype=bool)
+        active[tuple(active_ijk.T)] = True
+        index = np.full(grid.shape, -1, dtype=np.int64)
+        index[tuple(active_ijk.T)] = np.arange(active_ijk.shape[0])
+        obj.domain = VoxelDomain(grid=grid, usable=np.asarray(arrays["usable"], dtype=bool),
+                                 active=active, index=index, active_ijk=active_ijk,
+                                 nearest_usable=np.asarray(arrays["nearest_usable"], dtype=np.int64),
+                                 offset_to_usable=np.asarray(arrays["offset_to_usable"]))
+        obj.fields = np.asarray(arrays["fields"])
+    if "center_embedding" in arrays:
+        obj.center_embedding = np.asarray(arrays["center_embedding"], dtype=np.float64)
+    return obj

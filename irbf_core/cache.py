@@ -1,0 +1,96 @@
+"""On-disk cache of the precomputation (interior, spheres, centres, distances).
+
+An entry is one ``.npz`` of plain arrays (no pickles: opening a foreign file cannot run code),
+named by a key made of the mesh's content, the precomputation parameters and
+:data:`CACHE_VERSION`. A digest of the arrays is stored beside them and checked on load, so a
+truncated, foreign or stale entry is detected, ignored and rebuilt. The folder follows the
+platform's convention (``platformdirs.user_cache_dir``), or ``$IRBF_CACHE_DIR``.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+#: Bump when the cached arrays change meaning; old entries then stop matching.
+CACHE_VERSION = 1
+
+
+def cache_dir():
+    """The cache folder (not created)."""
+    env = os.environ.get("IRBF_CACHE_DIR")
+    if env:
+        return Path(env)
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("irbf-editor", appauthor=False))
+
+
+def cache_key(V, F, params: dict):
+    """Hex key of a mesh (n, 3), (f, 3) and the parameters that shape the precomputation."""
+    from . import __version__
+
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(V, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(F, dtype=np.int64).tobytes())
+    h.update(json.dumps(params, sort_keys=True).encode())
+    h.update(f"{__version__}/{CACHE_VERSION}".encode())
+    return h.hexdigest()[:40]
+
+
+def _digest(arrays):
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(name.encode())
+        h.update(str(a.dtype).encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def save_entry(key, arrays, folder=None):
+    """Store a dict of arrays under ``key`` atomically; returns the path (None on failure:
+    a cache that cannot be written must never stop the work)."""
+    from .mesh_io import atomic_write
+
+    folder = Path(folder) if folder else cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        buffer = io.BytesIO()
+        payload = dict(arrays)
+        payload["__digest__"] = np.array(_digest(arrays))
+        payload["__key__"] = np.array(key)
+        np.savez(buffer, **payload)
+        path = folder / f"{key}.npz"
+        atomic_write(path, buffer.getvalue())
+        return path
+    except OSError:
+        return None
+
+
+def load_entry(key, folder=None):
+    """The arrays stored under ``key``, or None when absent, unreadable, foreign or corrupt
+    (a corrupt entry is deleted so it is rebuilt)."""
+    folder = Path(folder) if folder else cache_dir()
+    path = folder / f"{key}.npz"
+    if not path.exists():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {name: z[name] for name in z.files}
+        digest = str(arrays.pop("__digest__"))
+        stored_key = str(arrays.pop("__key__"))
+        if stored_key != key or digest != _digest(arrays):
+            raise ValueError("digest mismatch")
+        return arrays
+    except Exception:  # truncated zip, foreign file, missing fields: rebuild
+        try:
+            path.unlink()
+        except OSError:
+            pass
+        return None
