@@ -450,6 +450,18 @@ class Deformer:
             out[s:s + chunk] = evaluate(part, phi, self.X)
         return self.frame.from_unit(out)
 
+    def point_tracker(self, points):
+        """A callable giving the current positions (k, 3) of fixed points (k, 3) of the user's
+        frame, with their basis rows computed once (spheres and centres that follow the pose)."""
+        P = self.frame.to_unit(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+        phi = normalized_rbf(self.distance(P), self.params.h,
+                             kernel=self.params.kernel) @ self.rbf_directions
+
+        def positions():
+            return self.frame.from_unit(evaluate(P, phi, self.X))
+
+        return positions
+
     def sphere_geometry(self):
         """Sphere centres (nb, 3) and radii (nb,) in the user's frame (rest pose)."""
         return (self.frame.from_unit(self.spheres.centers), self.spheres.radii * self.frame.scale)

@@ -162,6 +162,15 @@ def atomic_write(path, data: bytes):
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        # mkstemp makes a private file; give the result the mode a plain open() would
+        # (or keep the mode of the file it replaces).
+        if path.exists():
+            mode = path.stat().st_mode & 0o777
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
