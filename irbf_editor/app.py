@@ -487,7 +487,10 @@ def build(argv=None, backend=None):
     if args.distance:
         params.distance = args.distance
     model = EditorModel(params=params, cache=not args.no_cache, background=True)
-    if backend is None:
+    if ps.is_initialized():
+        ps.remove_all_structures()
+        ps.remove_all_transformation_gizmos()
+    elif backend is None:
         ps.init()
     else:
         ps.set_allow_headless_backends(True)

@@ -1,0 +1,142 @@
+"""The editor's commands, without a window: what the mouse triggers, tested directly."""
+import json
+
+import numpy as np
+import pytest
+
+from irbf_core import IRBFError, load_mesh, save_mesh
+from irbf_core.shapes import tuning_fork
+from irbf_editor import EditorModel
+
+
+@pytest.fixture(scope="module")
+def fork_file(tmp_path_factory):
+    V, F = tuning_fork(subdivisions=3)
+    path = tmp_path_factory.mktemp("mesh") / "fork.obj"
+    save_mesh(path, V, F)
+    return path
+
+
+@pytest.fixture()
+def model(fork_file, tmp_path):
+    m = EditorModel(cache=tmp_path / "cache", background=False)
+    m.open_mesh(fork_file)
+    return m
+
+
+def tip_and_base(m):
+    V = m.V
+    return V[np.argmin(V[:, 2])], V[np.argmax(V[:, 2] - 10 * V[:, 0])]  # base, left tip
+
+
+def pose(m, lift=0.3):
+    base, tip = tip_and_base(m)
+    m.add_handle(base, 0.2, anchor=True)
+    k = m.add_handle(tip, 0.08)
+    T = np.eye(4)
+    T[1, 3] = lift
+    m.begin_drag()
+    m.set_handle_transform(k, T)
+    m.settle()
+    return k
+
+
+def test_drag_moves_the_handle_and_keeps_the_anchor(model):
+    k = pose(model)
+    h, anchor = model.handles[k], model.handles[0]
+    assert np.allclose(model.posed[h.vertices] - model.V[h.vertices], [0, 0.3, 0], atol=0.01)
+    assert np.abs(model.posed[anchor.vertices] - model.V[anchor.vertices]).max() < 0.01
+    model.update_stats()
+    assert model.stats["constraint_error"] < 0.005 and model.stats["solve_ms"] > 0
+
+
+def test_undo_redo_of_drag_add_delete_and_parameters(model):
+    k = pose(model)
+    moved = model.posed.copy()
+    assert model.undo()  # the drag
+    model.settle()
+    assert np.abs(model.posed - model.V).max() < 1e-3
+    assert model.redo()
+    model.settle()
+    assert np.abs(model.posed - moved).max() < 1e-3
+    model.delete_handle(k)
+    assert len(model.handles) == 1
+    model.undo()
+    assert len(model.handles) == 2
+    model.set_param("lam", 1e-6)
+    model.undo()
+    assert model.params.lam == 1e-8 and model.deformer.params.lam == 1e-8
+    assert not model.redo_stack == []
+
+
+def test_switching_distance_keeps_handles_and_pose(model):
+    k = pose(model)
+    before = model.posed.copy()
+    model.set_distance("fmm")
+    model.settle()
+    assert model.deformer.params.distance == "fmm"
+    assert len(model.handles) == 2
+    tip = model.handles[k].vertices
+    assert np.allclose(model.posed[tip], before[tip], atol=0.01)  # the handle is still met
+
+
+def test_sphere_scale_takes_effect(model):
+    pose(model, lift=0.0)
+    before = model.posed.copy()
+    model.set_sphere_scale(0, 1.8)
+    model.settle()
+    assert np.abs(model.posed - before).max() > 1e-3
+    with pytest.raises(IRBFError):
+        model.set_sphere_scale(10 ** 6, 2.0)
+
+
+def test_save_posed_mesh_and_session_round_trip(model, fork_file, tmp_path):
+    pose(model)
+    model.set_sphere_scale(3, (1.2, 1.0, 0.8))
+    model.settle()
+    out = tmp_path / "posed.ply"
+    model.save_posed(out)
+    U, F = load_mesh(out)
+    assert np.allclose(U, model.posed_vertices(), atol=1e-6) and np.array_equal(F, model.F)
+    with pytest.raises(IRBFError, match="input mesh"):
+        model.save_posed(fork_file)
+    session = tmp_path / "s.json"
+    model.save_session(session)
+    doc = json.loads(session.read_text())
+    assert doc["mesh_sha256"] and len(doc["handles"]) == 2 and doc["sphere_scales"]
+    other = EditorModel(cache=tmp_path / "cache", background=False)
+    other.load_session(session)
+    other.settle()
+    # Re-solved from the stored handles (cold start) rather than continued from the drag: the
+    # same minimum up to the solver's convergence, well under what a user could see.
+    diag = np.linalg.norm(np.ptp(model.V, axis=0))
+    assert np.abs(other.posed - model.posed).max() < 1e-3 * diag
+    assert np.allclose(other.sphere_scales, model.sphere_scales)
+
+
+def test_bad_files_keep_the_scene(model, tmp_path):
+    pose(model)
+    before = model.posed.copy()
+    bad = tmp_path / "bad.obj"
+    bad.write_bytes(b"\x00\x01garbage")
+    with pytest.raises(IRBFError, match="bad.obj"):
+        model.open_mesh(bad)
+    junk = tmp_path / "junk.json"
+    junk.write_text("{")
+    with pytest.raises(IRBFError, match="junk.json"):
+        model.load_session(junk)
+    assert len(model.handles) == 2 and np.array_equal(model.posed, before)
+
+
+def test_changed_mesh_is_refused_by_the_session(model, fork_file, tmp_path):
+    pose(model)
+    session = tmp_path / "s.json"
+    model.save_session(session)
+    doc = json.loads(session.read_text())
+    V, F = load_mesh(fork_file)
+    changed = tmp_path / "changed.obj"
+    save_mesh(changed, V * 1.01, F)
+    doc["mesh"] = str(changed)
+    session.write_text(json.dumps(doc))
+    with pytest.raises(IRBFError, match="changed since"):
+        EditorModel(background=False, cache=False).load_session(session)

@@ -1,0 +1,123 @@
+"""The editor as drawn by Polyscope, headless (EGL through Mesa): the same commands the mouse
+triggers, real frames, real pixels."""
+import numpy as np
+import pytest
+
+from irbf_core import save_mesh
+from irbf_core.shapes import tuning_fork
+
+ps = pytest.importorskip("polyscope")
+
+
+@pytest.fixture(scope="module")
+def egl():
+    try:
+        ps.set_allow_headless_backends(True)
+        if not ps.is_initialized():
+            ps.init("openGL3_egl")
+    except Exception as exc:  # no EGL on this machine
+        pytest.skip(f"headless OpenGL unavailable: {exc}")
+    ps.set_window_size(1280, 720)
+    # frame_tick would otherwise skip callbacks that come faster than the display rate.
+    ps.set_frame_tick_limit_fps_mode("ignore_limits")
+    return ps
+
+
+@pytest.fixture()
+def view(egl, tmp_path):
+    from irbf_editor.app import build
+
+    V, F = tuning_fork(subdivisions=3)
+    path = tmp_path / "fork.obj"
+    save_mesh(path, V, F)
+    v = build([str(path), "--no-cache"], backend="openGL3_egl")
+    v.model.wait()
+    ps.set_up_dir("z_up")
+    ps.set_front_dir("neg_y_front")
+    ps.reset_camera_to_home_view()
+    for _ in range(3):
+        ps.frame_tick()
+    return v
+
+
+def ticks(n=40):
+    for _ in range(n):
+        ps.frame_tick()
+
+
+def drag_left_prong(view, dx=0.5):
+    m = view.model
+    V = m.V
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = view.add_handle_at(V[np.argmax(V[:, 2] - 10 * V[:, 0])])
+    ticks(3)
+    gizmo, last = view.gizmos[k]
+    G = last.copy()
+    G[0, 3] -= dx
+    gizmo.set_transform(G)  # what ImGuizmo does when the mouse drags the arrow
+    ticks(40)
+    view.end_drag()
+    ticks(3)
+    return k
+
+
+def test_drag_moves_the_mesh_and_the_picture(view):
+    before = ps.screenshot_to_buffer(transparent_bg=False)
+    k = drag_left_prong(view)
+    m = view.model
+    tip = m.handles[k].vertices
+    assert np.allclose(m.posed[tip, 0] - m.V[tip, 0], -0.5, atol=0.01)
+    after = ps.screenshot_to_buffer(transparent_bg=False)
+    changed = np.any(np.abs(after.astype(int) - before.astype(int)) > 30, axis=2).mean()
+    assert changed > 0.01, "the picture did not change after the drag"
+    assert len(m.undo_stack) == 3  # two handles and one drag
+
+
+def test_distance_switch_keeps_the_pose(view):
+    k = drag_left_prong(view)
+    m = view.model
+    view._try(m.set_distance, "fmm")  # what the combo box calls
+    m.wait()
+    ticks(40)
+    tip = m.handles[k].vertices
+    assert m.deformer.params.distance == "fmm" and not m.error
+    assert np.allclose(m.posed[tip, 0] - m.V[tip, 0], -0.5, atol=0.01)
+
+
+def test_an_exception_in_a_frame_is_shown_and_the_app_goes_on(view, monkeypatch):
+    m = view.model
+
+    def broken():
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(m, "step", broken)
+    ps.frame_tick()
+    assert "boom" in m.error
+    monkeypatch.undo()
+    m.error = ""
+    drag_left_prong(view, dx=0.2)
+    assert not m.error
+
+
+def test_spheres_and_centres_are_drawn(view):
+    view.show_spheres = True
+    view.show_centers = True
+    ticks(2)
+    assert ps.has_point_cloud("spheres") and ps.has_point_cloud("centers")
+    view.show_spheres = False
+    ticks(1)
+    assert not ps.has_point_cloud("spheres")
+
+
+def test_dropped_file_opens_and_bad_one_keeps_scene(view, tmp_path):
+    V, F = tuning_fork(gap=0.05, subdivisions=2)
+    other = tmp_path / "other.ply"
+    save_mesh(other, V, F)
+    view.files_dropped([str(other)])
+    view.model.wait()
+    ticks(3)
+    assert view.model.V.shape == V.shape
+    bad = tmp_path / "bad.stl"
+    bad.write_text("solid nothing\nendsolid\n")
+    view.files_dropped([str(bad)])
+    assert "bad.stl" in view.model.error and view.model.V.shape == V.shape
