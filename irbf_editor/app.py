@@ -111,8 +111,6 @@ class EditorView:
         self._draw_spheres()
 
     def _draw_handles(self):
-        import polyscope as ps
-
         m = self.model
         colors = np.tile(BASE_COLOR, (m.V.shape[0], 1))
         for k, h in enumerate(m.handles):
@@ -120,26 +118,40 @@ class EditorView:
             if k == m.selected_handle:
                 colors[h.vertices] = 0.5 * colors[h.vertices] + 0.5 * SELECTED_COLOR
         self.mesh.add_color_quantity("handles", colors, enabled=True)
-        self._remove_gizmos()
-        scale = 0.15 * self._diag()
-        for k, h in enumerate(m.handles):
-            if h.anchor:
-                continue
-            g = ps.add_transformation_gizmo(f"handle {k}")
-            g.set_transform(h.gizmo_matrix())
-            g.set_allow_scaling(False)
-            g.set_enabled(True)
-            try:
-                g.set_gizmo_size(scale)
-            except AttributeError:
-                pass
-            self.gizmos[k] = (g, h.gizmo_matrix())
+        self._sync_gizmos()
+
+    def _sync_gizmos(self):
+        """One gizmo per free handle. They are only recreated when the set of handles changes
+        (a live gizmo must outlive edits: ImGuizmo may be holding it), otherwise moved to where
+        the document says (after an undo, a session load)."""
+        import polyscope as ps
+
+        m = self.model
+        layout = tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles))
+        if layout != getattr(self, "_gizmo_layout", None):
+            self._remove_gizmos()
+            for k, h in enumerate(m.handles):
+                if h.anchor:
+                    continue
+                g = ps.add_transformation_gizmo(f"handle {k}")
+                g.set_transform(h.gizmo_matrix())
+                g.set_allow_scaling(False)
+                g.set_enabled(True)
+                self.gizmos[k] = (g, h.gizmo_matrix())
+            self._gizmo_layout = layout
+            return
+        for k, (g, last) in self.gizmos.items():
+            M = m.handles[k].gizmo_matrix()
+            if k != self.dragging and not np.allclose(M, last, atol=1e-12):
+                g.set_transform(M)
+                self.gizmos[k] = (g, M)
 
     def _remove_gizmos(self):
         import polyscope as ps
 
         ps.remove_all_transformation_gizmos()
         self.gizmos = {}
+        self._gizmo_layout = None
 
     def _draw_spheres(self):
         import polyscope as ps
