@@ -237,6 +237,8 @@ class EditorView:
         self.dragging = None
         ps.set_do_default_mouse_interaction(True)
         self.model.update_stats()
+        log.info("drag ended: constraint error %.4f%% of diagonal",
+                 100 * self.model.stats["constraint_error"])
 
     def _mouse(self):
         import polyscope as ps

@@ -181,6 +181,7 @@ class EditorModel:
         self.version += 1
         self.status = (f"ready: {d.params.distance} distance, {d.m} centres, {nb} spheres"
                        + (" (from cache)" if d.cache_hit else ""))
+        log.info(self.status)
 
     # ------------------------------------------------------------------ history
     def _snapshot(self):
@@ -260,6 +261,7 @@ class EditorModel:
         self.handles.append(h)
         self.selected_handle = len(self.handles) - 1
         self._changed()
+        log.info("added %s: %d vertices%s", h.name, vertices.size, " (anchor)" if anchor else "")
         return self.selected_handle
 
     def delete_handle(self, k):
@@ -285,6 +287,7 @@ class EditorModel:
     def begin_drag(self):
         """Call once when a gizmo drag starts: one undo step per drag."""
         self._push_undo()
+        log.info("drag started")
 
     def set_handle_transform(self, k, T, record=False):
         """Move handle k to the 4x4 transform T (user frame)."""
