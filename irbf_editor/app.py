@@ -67,6 +67,7 @@ class EditorView:
         self.show_spheres = False
         self.sphere_transparency = 0.35
         self.show_centers = False
+        self.allow_gizmo_scaling = False
         self.path_field = ""
         self.save_field = ""
         self.session_field = "session.json"
@@ -135,7 +136,7 @@ class EditorView:
                     continue
                 g = ps.add_transformation_gizmo(f"handle {k}")
                 g.set_transform(h.gizmo_matrix())
-                g.set_allow_scaling(False)
+                g.set_allow_scaling(self.allow_gizmo_scaling)
                 g.set_enabled(True)
                 self.gizmos[k] = (g, h.gizmo_matrix())
             self._gizmo_layout = layout
@@ -373,6 +374,11 @@ class EditorView:
         if psim.CollapsingHeader("Handles", psim.ImGuiTreeNodeFlags_DefaultOpen):
             _, self.region_radius = psim.SliderFloat("region radius", self.region_radius,
                                                      0.0, 0.3, "%.3f diag")
+            changed, self.allow_gizmo_scaling = psim.Checkbox("gizmos can scale",
+                                                              self.allow_gizmo_scaling)
+            if changed:
+                self._gizmo_layout = None  # recreate the gizmos with the new setting
+                self.drawn_version = -1
             for k, h in enumerate(m.handles):
                 label = f"{h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else "")
                 if psim.Selectable(label, k == m.selected_handle):

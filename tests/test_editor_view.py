@@ -121,3 +121,14 @@ def test_dropped_file_opens_and_bad_one_keeps_scene(view, tmp_path):
     bad.write_text("solid nothing\nendsolid\n")
     view.files_dropped([str(bad)])
     assert "bad.stl" in view.model.error and view.model.V.shape == V.shape
+
+
+def test_gizmo_scaling_is_an_option(view):
+    drag_left_prong(view, dx=0.1)
+    gizmo = next(iter(view.gizmos.values()))[0]
+    assert not gizmo.get_allow_scaling()
+    view.allow_gizmo_scaling = True
+    view._gizmo_layout = None
+    view.drawn_version = -1
+    ticks(2)
+    assert next(iter(view.gizmos.values()))[0].get_allow_scaling()
