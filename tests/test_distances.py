@@ -94,9 +94,10 @@ def lifted_other_tip(V, F, distance):
     return np.linalg.norm(U[right] - V[right], axis=1).max() / lift
 
 
-def test_fmm_keeps_the_other_prong_still(fork):
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+def test_interior_distance_keeps_the_other_prong_still(fork, method):
     V, F, *_ = fork
-    assert lifted_other_tip(V, F, "fmm") <= 0.03
+    assert lifted_other_tip(V, F, method) <= 0.03
 
 
 def test_euclidean_drags_the_other_prong_along(fork):

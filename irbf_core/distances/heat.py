@@ -54,15 +54,16 @@ class HeatDistance:
     grid : InteriorGrid
     progress : callable or None
     time_factor : float
-        ``t = (time_factor * h)^2`` with h the voxel size. Factor 1 is Crane et al.'s choice
-        (the mean edge length squared) and measured best in convex solids: mean relative
-        difference from Euclidean 1.6% (sphere) and 0.5% (box) against 2.2%/1.0% for 1.5 and
-        3.6%/2.4% for 3.
+        ``t = (time_factor * h)^2`` with h the voxel size. Measured (docs/distances.md): factor
+        0.5 keeps convex solids within 1.7% (sphere) and 0.6% (box) of Euclidean, the U within
+        1.9% of its path, and lets a posed prong drag its neighbour across a 1.2% gap by only
+        1.1%; Crane et al.'s factor 1 (mean edge length squared) gives 1.6% / 0.5%, 4.3% and
+        3.4%; factor 3 gives 3.6% / 2.4% in convex solids.
     """
 
     name = "heat"
 
-    def __init__(self, V, F, centers, grid=None, progress=None, time_factor=1.0,
+    def __init__(self, V, F, centers, grid=None, progress=None, time_factor=0.5,
                  max_voxels=20000):
         if grid is None:
             raise ValueError("heat needs the interior grid")
