@@ -122,3 +122,25 @@ def test_separate_parts_are_out_of_reach(method):
 
 def test_every_method_is_registered():
     assert set(DISTANCE_METHODS) == {"euclidean", "fmm", "heat", "mvc"}
+
+
+@pytest.mark.parametrize("method", VOLUME_METHODS)
+def test_a_surface_without_volume_gets_a_shell(method):
+    # An open, gently curved sheet (like the survey's bumpy plane): the methods work in a thin
+    # shell around it, and distances along a flat-ish sheet stay close to Euclidean.
+    n = 40
+    x, y = np.meshgrid(np.linspace(-1, 1, n), np.linspace(-1, 1, n), indexing="ij")
+    z = 0.05 * np.sin(2 * x)
+    V = np.column_stack([x.ravel(), y.ravel(), z.ravel()])
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    F = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    frame, Vn, grid = unit(V, F)
+    assert grid.is_shell
+    C = Vn[[0, n * n - 1, n * (n // 2) + n // 2]]
+    P = Vn[::7]
+    D = make_interior_distance(method, Vn, F, C, grid=grid)(P)
+    E = np.linalg.norm(P[:, None] - C[None], axis=2)
+    assert np.all(np.isfinite(D))
+    far = E > 0.2
+    assert np.median(np.abs(D - E)[far] / E[far]) < 0.1
