@@ -97,12 +97,20 @@ def reduced_rbf_directions(phi_blocks, rank_tol=1e-4):
     W : (m, r) float64 array
         Orthonormal columns, each orthogonal to ``ones(m)``.
     """
-    m = phi_blocks[0].shape[1]
-    gram = np.zeros((m, m))
-    for block in phi_blocks:
-        block = np.asarray(block, dtype=np.float64)
-        centered = block - block.mean(axis=1, keepdims=True)  # = block @ (I - 11^T/m)
-        gram += centered.T @ centered / block.shape[0]
+    gram = sum(centered_gram(block) / block.shape[0] for block in phi_blocks)
+    return directions_from_gram(gram, rank_tol)
+
+
+def centered_gram(phi):
+    """``(phi P)^T (phi P)`` (m, m) with ``P = I - 11^T/m``: a block's share of the Gram matrix
+    of :func:`reduced_rbf_directions`; sums over row chunks, so large blocks can stream."""
+    phi = np.asarray(phi, dtype=np.float64)
+    centered = phi - phi.mean(axis=1, keepdims=True)
+    return centered.T @ centered
+
+
+def directions_from_gram(gram, rank_tol=1e-4):
+    """The directions of :func:`reduced_rbf_directions` from an accumulated Gram matrix."""
     values, vectors = np.linalg.eigh(gram)
     keep = values > (rank_tol ** 2) * values[-1]
     return vectors[:, keep][:, ::-1].copy()

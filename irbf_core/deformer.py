@@ -15,8 +15,8 @@ from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
-from .basis import (AFFINE_ROWS, KERNELS, evaluate, identity_coefficients, normalized_rbf,
-                    reduced_rbf_directions)
+from .basis import (AFFINE_ROWS, KERNELS, centered_gram, directions_from_gram, evaluate,
+                    identity_coefficients, normalized_rbf)
 from .distances import DISTANCE_METHODS, make_interior_distance
 from .errors import IRBFError
 from .frame import UnitFrame
@@ -30,6 +30,13 @@ from .solver import (CONSTRAINT_MODES, energy, group_constraint_terms, group_mom
                      group_targets, solver_precompute, solver_solve)
 from .spheres import SPHERE_METHODS, fill_spheres
 from .volume import voxelize_interior
+
+
+#: Rows per chunk when the per-vertex arrays are built (bounds the float64 temporaries).
+_CHUNK = 65536
+#: Farthest point sampling looks at most at this many vertices (a seeded random subset beyond):
+#: 150 centres from 200k candidates are as well spread as from millions, at a tenth the cost.
+_FPS_CANDIDATES = 200_000
 
 
 @dataclass
@@ -173,7 +180,7 @@ class Deformer:
         t = clock()
         progress.report("centers", 0.0)
         self.centers = sample_centers(self.Vn, self.F, p.n_centers, p.sampling,
-                                      density=density, seed=p.seed)
+                                      density=density, seed=p.seed, max_candidates=_FPS_CANDIDATES)
         self.timings["centers"] = clock() - t
 
         t = clock()
@@ -183,11 +190,12 @@ class Deformer:
         plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
         D_plus = self.distance(plus.reshape(-1, 3))
         D_minus = self.distance(minus.reshape(-1, 3))
-        D_vertices = self.distance(self.Vn)
         # Distances are kept at float32 precision (1e-7 relative, far below any grid's error)
         # in this path and in the cache alike, so a cached open gives the same pose bit for bit.
-        D_plus, D_minus, D_vertices = (D.astype(np.float32).astype(np.float64)
-                                       for D in (D_plus, D_minus, D_vertices))
+        D_vertices = np.empty((self.Vn.shape[0], self.m), dtype=np.float32)
+        for s in range(0, self.Vn.shape[0], _CHUNK):
+            D_vertices[s:s + _CHUNK] = self.distance(self.Vn[s:s + _CHUNK])
+        D_plus, D_minus = (D.astype(np.float32).astype(np.float64) for D in (D_plus, D_minus))
         self.timings["distances"] = clock() - t
 
         t = clock()
@@ -214,7 +222,7 @@ class Deformer:
                   "centers": self.centers,
                   "D_plus": self._D_structure[0].astype(np.float32),
                   "D_minus": self._D_structure[1].astype(np.float32),
-                  "D_vertices": self._D_vertices.astype(np.float32)}
+                  "D_vertices": self._D_vertices.astype(np.float32, copy=False)}
         arrays.update({"distance/" + k: v for k, v in distance_to_arrays(self.distance).items()})
         return arrays
 
@@ -239,7 +247,7 @@ class Deformer:
                 {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")})
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self._set_basis(a["D_plus"].astype(np.float64), a["D_minus"].astype(np.float64),
-                            a["D_vertices"].astype(np.float64), plus, minus)
+                            a["D_vertices"].astype(np.float32, copy=False), plus, minus)
             return True
         except (KeyError, ValueError, IndexError):
             return False
@@ -247,14 +255,22 @@ class Deformer:
     def _set_basis(self, D_plus, D_minus, D_vertices, plus, minus):
         h, kernel = self.params.h, self.params.kernel
         self._D_structure = (D_plus, D_minus)
-        self._D_vertices = D_vertices
+        self._D_vertices = D_vertices  # (n, m) float32: the largest array we keep
         phi_plus = normalized_rbf(D_plus, h, kernel=kernel)
         phi_minus = normalized_rbf(D_minus, h, kernel=kernel)
-        phi_vertices = normalized_rbf(D_vertices, h, kernel=kernel)
+        n = self.Vn.shape[0]
+        chunks = [slice(s, min(s + _CHUNK, n)) for s in range(0, n, _CHUNK)]
+
+        def phi_vertices(c):
+            return normalized_rbf(D_vertices[c], h, kernel=kernel)
+
         # Coefficients live in the numerically expressible directions a = W z (see
-        # reduced_rbf_directions); every matrix below is in z.
-        self.rbf_directions = reduced_rbf_directions([phi_vertices, phi_plus, phi_minus],
-                                                     self.params.rank_tol)
+        # reduced_rbf_directions); every matrix below is in z. The vertex block streams in
+        # chunks so that no (n, m) float64 array is ever held.
+        gram = sum(centered_gram(phi_vertices(c)) for c in chunks) / n
+        gram = gram + centered_gram(phi_plus) / phi_plus.shape[0] \
+            + centered_gram(phi_minus) / phi_minus.shape[0]
+        self.rbf_directions = directions_from_gram(gram, self.params.rank_tol)
         W = self.rbf_directions
         edges = (plus - minus).reshape(-1, 3)
         self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), (phi_plus - phi_minus) @ W])
@@ -262,11 +278,11 @@ class Deformer:
         # The display basis, transposed: rows [x, y, z, 1, (phi W)^T] of shape (4 + r, n), float32.
         # One (3, K) x (K, n) product per frame then gives every vertex (measured 1.6 ms for
         # the armadillo against 3.2 ms for a row-major product plus a separate affine part).
-        n = self.Vn.shape[0]
         basis_T = np.empty((AFFINE_ROWS + W.shape[1], n), dtype=np.float32)
         basis_T[:3] = self.Vn.T
         basis_T[3] = 1.0
-        basis_T[AFFINE_ROWS:] = (phi_vertices @ W).T
+        for c in chunks:
+            basis_T[AFFINE_ROWS:, c] = (phi_vertices(c) @ W).T
         self._basis_T = basis_T
         self._rest_edges = rest_edges(self.spheres.radii)
         self.weights = sphere_weights(self.spheres.radii, self.params.weight_power)

@@ -47,7 +47,7 @@ def farthest_point_sampling(P, m, density=None, first=None):
     return chosen
 
 
-def sample_centers(V, F, m, method="fps", density=None, seed=0):
+def sample_centers(V, F, m, method="fps", density=None, seed=0, max_candidates=None):
     """IRBF centres on the surface of (V, F).
 
     Parameters
@@ -62,7 +62,10 @@ def sample_centers(V, F, m, method="fps", density=None, seed=0):
     density : (n,) float array or None
         Per-vertex density for ``adaptive`` (e.g. painted by the user); required there.
     seed : int
-        Random seed for ``random``.
+        Random seed for ``random`` (and for the candidate subset).
+    max_candidates : int or None
+        For ``fps``/``adaptive`` on huge meshes: sample among a seeded random subset of this
+        many vertices.
 
     Returns
     -------
@@ -73,15 +76,19 @@ def sample_centers(V, F, m, method="fps", density=None, seed=0):
     m = min(int(m), V.shape[0])
     if m < 1:
         raise IRBFError("the number of IRBF centres must be at least 1")
+    candidates = np.arange(V.shape[0])
+    if max_candidates is not None and V.shape[0] > max_candidates and method != "random":
+        candidates = np.sort(np.random.default_rng(seed).choice(V.shape[0], max_candidates,
+                                                                replace=False))
     if method == "fps":
-        return V[farthest_point_sampling(V, m)]
+        return V[candidates[farthest_point_sampling(V[candidates], m)]]
     if method == "adaptive":
         if density is None:
             raise IRBFError("adaptive sampling needs a per-vertex density")
         density = np.asarray(density, dtype=np.float64)
         if density.shape != (V.shape[0],) or not np.all(np.isfinite(density)) or density.min() <= 0:
             raise IRBFError("adaptive density must be one positive finite value per vertex")
-        return V[farthest_point_sampling(V, m, density=density)]
+        return V[candidates[farthest_point_sampling(V[candidates], m, density=density[candidates])]]
     if method == "random":
         rng = np.random.default_rng(seed)
         e1 = V[F[:, 1]] - V[F[:, 0]]

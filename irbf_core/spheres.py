@@ -18,6 +18,9 @@ from .errors import IRBFError
 from .volume import InteriorGrid, unsigned_distance
 
 SPHERE_METHODS = ("packing", "skeleton")
+#: Up to this many faces the candidate radii are exact distances to the surface; beyond, the
+#: voxel depth (within half a voxel) is used: on 5M faces the exact query alone took 30 s.
+EXACT_RADII_FACES = 400_000
 
 
 @dataclass
@@ -153,7 +156,7 @@ def fill_spheres(grid, V=None, F=None, method="packing", radius_factor=0.9, max_
     if ijk.shape[0] == 0:
         raise IRBFError("the shape has no interior at this grid resolution; raise the resolution")
     P = grid.voxel_centers(ijk)
-    if V is not None and F is not None and not grid.is_shell:
+    if V is not None and F is not None and not grid.is_shell and F.shape[0] <= EXACT_RADII_FACES:
         # Exact distances to the surface, so that the overlap test sees the final radii.
         surface_distance = unsigned_distance(V, F, P)
     else:
