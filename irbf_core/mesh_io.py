@@ -60,10 +60,17 @@ def load_mesh(path):
     if path.stat().st_size == 0:
         raise IRBFError(f"{path}: file is empty")
     try:
-        loaded = trimesh.load(str(path), file_type=ext, process=False, force="mesh")
+        loaded = trimesh.load(str(path), file_type=ext, process=False)
+        if isinstance(loaded, trimesh.Scene):
+            loaded = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
     except Exception as exc:  # trimesh raises many types for malformed files
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if isinstance(exc, IndexError):
+            raise IRBFError(f"{path}: face indices out of range ({reason[:160]})") from None
         raise IRBFError(f"{path}: cannot be read as .{ext} ({reason[:160]})") from None
+    if isinstance(loaded, trimesh.PointCloud):
+        raise IRBFError(f"{path}: {len(loaded.vertices)} vertices but no triangles (a point cloud); "
+                        "irbf needs a surface to fill with spheres")
     V = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=np.float64)
     F = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
     if ext == "stl" and F.size:
