@@ -207,6 +207,8 @@ class EditorView:
             self.mesh.update_vertex_positions(m.posed)
             if self.frame_count % 10 == 0:
                 m.update_stats()
+        if self.dragging is None:
+            m.autosave()
         self._sync_scene()
         if self.dragging is not None and not psim.IsMouseDown(0):
             self.end_drag()
@@ -342,6 +344,13 @@ class EditorView:
                 m.error = ""
         if m.status:
             psim.TextUnformatted(m.status)
+        if m.restore_offer is not None:
+            psim.TextColored((1.0, 0.8, 0.3, 1.0), "An autosaved session of this mesh exists.")
+            if psim.Button("Restore it"):
+                self._try(m.restore_autosave)
+            psim.SameLine()
+            if psim.Button("Discard"):
+                m.discard_autosave()
         if m.progress is not None:
             fraction, stage = m.progress
             psim.ProgressBar(float(fraction), overlay=f"{stage} {100 * fraction:.0f}%")
@@ -541,16 +550,20 @@ def build(argv=None, backend=None):
 def main(argv=None):
     setup_logging()
     try:
-        build(argv)
+        view = build(argv)
     except IRBFError as exc:
         sys.stderr.write(f"irbf-editor: error: {exc}\n")
         return 2
     except RuntimeError as exc:
         sys.stderr.write(f"irbf-editor: error: cannot open a window ({exc})\n")
         return 2
+    import atexit
+
     import polyscope as ps
 
+    atexit.register(view.model.autosave, True)  # also when the window is closed
     ps.show()
+    view.model.autosave(force=True)
     return 0
 
 

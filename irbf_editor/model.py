@@ -28,6 +28,8 @@ SESSION_VERSION = 1
 ITERATIONS_PER_FRAME = 10
 #: After the last change the solver keeps iterating for this many frames, then idles.
 SETTLE_FRAMES = 30
+#: Seconds between autosaves of a changed session.
+AUTOSAVE_SECONDS = 30.0
 
 
 @dataclass
@@ -94,15 +96,71 @@ class EditorModel:
         self._settle = 0
         self._handles_changed = True
         self.version = 0            # bumps whenever what is drawn (besides positions) changes
+        self.autosave_folder = None  # default: <cache>/autosave
+        self.restore_offer = None   # path of an autosave the user may restore
+        self._autosaved_version = 0
+        self._autosaved_at = time.monotonic()
 
     # ------------------------------------------------------------------ mesh and precompute
     def open_mesh(self, path):
-        """Open a mesh file; on a bad file the current scene stays and IRBFError says why."""
+        """Open a mesh file; on a bad file the current scene stays and IRBFError says why.
+        An autosaved session of this mesh is offered for restoring (``restore_offer``)."""
         V, F = load_mesh(path)
+        self.autosave(force=True)  # the session being left
         self._set_mesh(V, F, str(path))
         self.undo_stack.clear()
         self.redo_stack.clear()
         self.status = f"opened {path}: {V.shape[0]} vertices"
+        self._autosaved_version = self.version
+        candidate = self.autosave_path()
+        self.restore_offer = candidate if candidate is not None and candidate.exists() else None
+
+    # ------------------------------------------------------------------ autosave
+    def autosave_path(self):
+        """Where this mesh's session is autosaved (one file per mesh content)."""
+        if self.V is None:
+            return None
+        if self.autosave_folder is not None:
+            folder = Path(self.autosave_folder)
+        else:
+            from irbf_core.cache import cache_dir
+
+            folder = cache_dir() / "autosave"
+        return folder / f"{mesh_hash(self.V, self.F)[:20]}.json"
+
+    def autosave(self, force=False):
+        """Write the session to :meth:`autosave_path` when it changed, at most every
+        AUTOSAVE_SECONDS unless ``force`` (on exit, before opening another mesh). Never raises:
+        a failed autosave is logged."""
+        if self.V is None or not self.handles or self.version == self._autosaved_version:
+            return None
+        if not force and time.monotonic() - self._autosaved_at < AUTOSAVE_SECONDS:
+            return None
+        path = self.autosave_path()
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(path, json.dumps(self.session_dict(), indent=1).encode())
+        except (OSError, IRBFError) as exc:
+            log.warning("autosave failed: %s", exc)
+            return None
+        self._autosaved_version = self.version
+        self._autosaved_at = time.monotonic()
+        return path
+
+    def restore_autosave(self):
+        """Open the offered autosaved session."""
+        path, self.restore_offer = self.restore_offer, None
+        if path is not None:
+            self.load_session(path)
+            self.status = f"restored the autosaved session ({path.name})"
+
+    def discard_autosave(self):
+        path, self.restore_offer = self.restore_offer, None
+        if path is not None:
+            try:
+                path.unlink()
+            except OSError:
+                pass
 
     def _set_mesh(self, V, F, path):
         self.mesh_path = path

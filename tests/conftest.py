@@ -1,4 +1,6 @@
+import os
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -7,6 +9,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 DATA = ROOT.parent / "shared" / "data"
+# Caches and autosaves of the tests go to a folder of their own, never the user's.
+os.environ.setdefault("IRBF_CACHE_DIR", tempfile.mkdtemp(prefix="irbf-test-cache-"))
 
 
 def shared_data(*parts):

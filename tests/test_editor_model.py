@@ -140,3 +140,41 @@ def test_changed_mesh_is_refused_by_the_session(model, fork_file, tmp_path):
     session.write_text(json.dumps(doc))
     with pytest.raises(IRBFError, match="changed since"):
         EditorModel(background=False, cache=False).load_session(session)
+
+
+def test_autosave_and_restore_offer(fork_file, tmp_path):
+    m = EditorModel(cache=False, background=False)
+    m.autosave_folder = tmp_path / "autosave"
+    m.open_mesh(fork_file)
+    assert m.restore_offer is None
+    pose(m)
+    assert m.autosave() is None  # the first change: too soon after opening
+    path = m.autosave(force=True)
+    assert path is not None and path.exists()
+    assert m.autosave(force=True) is None  # nothing changed since
+    # A later start on the same mesh offers the session and restores it.
+    again = EditorModel(cache=False, background=False)
+    again.autosave_folder = tmp_path / "autosave"
+    again.open_mesh(fork_file)
+    assert again.restore_offer == path
+    again.restore_autosave()
+    again.settle()
+    assert len(again.handles) == 2
+    assert np.allclose(again.handles[1].transform, m.handles[1].transform)
+    third = EditorModel(cache=False, background=False)
+    third.autosave_folder = tmp_path / "autosave"
+    third.open_mesh(fork_file)
+    third.discard_autosave()
+    assert not path.exists()
+
+
+def test_a_broken_frame_does_not_lose_the_session(fork_file, tmp_path, monkeypatch):
+    m = EditorModel(cache=False, background=False)
+    m.autosave_folder = tmp_path / "autosave"
+    m.open_mesh(fork_file)
+    pose(m)
+    monkeypatch.setattr(m.deformer, "solve", lambda *a, **k: 1 / 0)
+    m._changed()
+    with pytest.raises(ZeroDivisionError):
+        m.step()  # the view catches this; the document is intact and still saved
+    assert m.autosave(force=True) is not None and len(m.handles) == 2

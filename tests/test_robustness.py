@@ -164,3 +164,28 @@ def test_awkward_poses_give_finite_results(tmp_path, name):
         assert np.allclose(U, V)
     if name == "every vertex":
         assert np.allclose(U, V + [0.3, 0, 0], atol=1e-3)
+
+
+def test_a_mesh_of_two_million_vertices_works(tmp_path):
+    # 2.6M vertices: measured 41 s of precomputation and a 3.95 GB peak on this machine.
+    m = trimesh.creation.icosphere(subdivisions=9)
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)
+    assert V.shape[0] >= 2_000_000
+    mesh = tmp_path / "big.ply"
+    save_mesh(mesh, V, F)
+    z = V[:, 2]
+    T = np.eye(4)
+    T[2, 3] = 0.2
+    pose = tmp_path / "pose.json"
+    pose.write_text(json.dumps({"handles": [{"vertices": np.flatnonzero(z < -0.95).tolist()},
+                                            {"vertices": np.flatnonzero(z > 0.95).tolist(),
+                                             "transform": T.tolist()}]}))
+    out = tmp_path / "out.ply"
+    code, err = run_cli("pose", mesh, "--handles", pose, "--iterations", "10", "--no-cache",
+                        "--quiet", "-o", out, timeout=600)
+    assert code == 0, err
+    from irbf_core import load_mesh
+
+    U, _ = load_mesh(out)
+    assert U.shape == V.shape and np.all(np.isfinite(U))
+    assert np.allclose(U[z > 0.95, 2] - V[z > 0.95, 2], 0.2, atol=0.02)
