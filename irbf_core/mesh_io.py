@@ -60,7 +60,10 @@ def load_mesh(path):
     if path.stat().st_size == 0:
         raise IRBFError(f"{path}: file is empty")
     try:
-        loaded = trimesh.load(str(path), file_type=ext, process=False)
+        # maintain_order: trimesh's OBJ reader otherwise drops unreferenced vertices, and the
+        # promise is an output with the input's vertex count and order.
+        options = {"maintain_order": True} if ext == "obj" else {}
+        loaded = trimesh.load(str(path), file_type=ext, process=False, **options)
         if isinstance(loaded, trimesh.Scene):
             loaded = loaded.to_geometry() if hasattr(loaded, "to_geometry") else loaded.dump(concatenate=True)
     except Exception as exc:  # trimesh raises many types for malformed files

@@ -42,3 +42,10 @@ def test_validation_messages():
         validate_mesh(V, F + 1000, "x.obj")
     degenerate = np.vstack([F, [[0, 0, 1]]])
     assert validate_mesh(V, degenerate)[1].shape == F.shape
+
+
+def test_obj_unreferenced_vertices_are_kept(tmp_path):
+    path = tmp_path / "u.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 5\nv 0 0 1\nf 1 2 3\nf 1 2 5\n")
+    V, F = load_mesh(path)
+    assert V.shape == (5, 3) and F.tolist() == [[0, 1, 2], [0, 1, 4]]

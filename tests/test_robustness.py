@@ -189,3 +189,9 @@ def test_a_mesh_of_two_million_vertices_works(tmp_path):
     U, _ = load_mesh(out)
     assert U.shape == V.shape and np.all(np.isfinite(U))
     assert np.allclose(U[z > 0.95, 2] - V[z > 0.95, 2], 0.2, atol=0.02)
+    model = EditorModel(cache=False, background=False)
+    model.open_mesh(mesh)
+    model.add_handle(V[np.argmax(z)], 0.1)
+    model.set_handle_transform(0, T)
+    model.step()
+    assert np.all(np.isfinite(model.posed)) and not model.error
