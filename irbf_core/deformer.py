@@ -213,11 +213,7 @@ class Deformer:
     def _cache_arrays(self):
         from .distances import distance_to_arrays
 
-        g = self.grid
-        arrays = {"grid_origin": g.origin, "grid_spacing": np.array(g.spacing),
-                  "grid_inside": g.inside, "grid_depth": g.depth.astype(np.float32),
-                  "grid_is_shell": np.array(g.is_shell),
-                  "grid_shell_thickness": np.array(g.shell_thickness),
+        arrays = {**self.grid.to_arrays(),
                   "sphere_centers": self.spheres.centers, "sphere_radii": self.spheres.radii,
                   "centers": self.centers,
                   "D_plus": self._D_structure[0].astype(np.float32),
@@ -235,11 +231,7 @@ class Deformer:
         try:
             if a["D_vertices"].shape[0] != self.V.shape[0]:
                 return False
-            self.grid = InteriorGrid(origin=a["grid_origin"], spacing=float(a["grid_spacing"]),
-                                     inside=a["grid_inside"].astype(bool),
-                                     depth=a["grid_depth"].astype(np.float64),
-                                     is_shell=bool(a["grid_is_shell"]),
-                                     shell_thickness=float(a["grid_shell_thickness"]))
+            self.grid = InteriorGrid.from_arrays(a)
             self.spheres = Spheres(a["sphere_centers"], a["sphere_radii"])
             self.centers = a["centers"]
             self.distance = distance_from_arrays(

@@ -51,6 +51,23 @@ class InteriorGrid:
         """Integer indices (k, 3) of the inside voxels, in C order."""
         return np.argwhere(self.inside)
 
+    def to_arrays(self, prefix="grid_"):
+        """The grid as a dict of arrays (for the cache)."""
+        return {prefix + "origin": self.origin, prefix + "spacing": np.array(self.spacing),
+                prefix + "inside": self.inside, prefix + "depth": self.depth.astype(np.float32),
+                prefix + "is_shell": np.array(self.is_shell),
+                prefix + "shell_thickness": np.array(self.shell_thickness)}
+
+    @staticmethod
+    def from_arrays(arrays, prefix="grid_"):
+        """Inverse of :meth:`to_arrays`."""
+        return InteriorGrid(origin=np.asarray(arrays[prefix + "origin"], dtype=np.float64),
+                            spacing=float(arrays[prefix + "spacing"]),
+                            inside=np.asarray(arrays[prefix + "inside"], dtype=bool),
+                            depth=np.asarray(arrays[prefix + "depth"], dtype=np.float64),
+                            is_shell=bool(arrays[prefix + "is_shell"]),
+                            shell_thickness=float(arrays[prefix + "shell_thickness"]))
+
 
 def winding_number_inside(V, F, Q):
     """Whether points are inside a mesh, by generalised winding number.

@@ -55,12 +55,8 @@ def distance_to_arrays(distance):
     out = {"centers": np.asarray(distance.centers)}
     domain = getattr(distance, "domain", None)
     if domain is not None:
-        g = domain.grid
-        out.update({"grid_origin": g.origin, "grid_spacing": np.array(g.spacing),
-                    "grid_inside": g.inside, "grid_depth": g.depth.astype(np.float32),
-                    "grid_is_shell": np.array(g.is_shell),
-                    "grid_shell_thickness": np.array(g.shell_thickness),
-                    "usable": domain.usable, "active_ijk": domain.active_ijk.astype(np.int32),
+        out.update(domain.grid.to_arrays())
+        out.update({"usable": domain.usable, "active_ijk": domain.active_ijk.astype(np.int32),
                     "nearest_usable": domain.nearest_usable,
                     "offset_to_usable": domain.offset_to_usable, "fields": distance.fields})
     if hasattr(distance, "center_embedding"):
@@ -77,12 +73,7 @@ def distance_from_arrays(name, arrays):
     obj = cls.__new__(cls)
     obj.centers = np.asarray(arrays["centers"], dtype=np.float64)
     if "fields" in arrays:
-        grid = InteriorGrid(origin=np.asarray(arrays["grid_origin"], dtype=np.float64),
-                            spacing=float(arrays["grid_spacing"]),
-                            inside=np.asarray(arrays["grid_inside"], dtype=bool),
-                            depth=np.asarray(arrays["grid_depth"], dtype=np.float64),
-                            is_shell=bool(arrays["grid_is_shell"]),
-                            shell_thickness=float(arrays["grid_shell_thickness"]))
+        grid = InteriorGrid.from_arrays(arrays)
         active_ijk = np.asarray(arrays["active_ijk"], dtype=np.int64)
         active = np.zeros(grid.shape, dtype=bool)
         active[tuple(active_ijk.T)] = True

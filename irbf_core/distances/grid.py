@@ -223,6 +223,19 @@ def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
                        offset_to_usable=dist[active] * grid.spacing)
 
 
+def grid_with_at_most(grid: InteriorGrid, V, F, max_voxels):
+    """``grid`` itself, or a coarser interior grid of the same shape with about ``max_voxels``
+    inside voxels (methods whose cost grows fast with the voxel count use their own)."""
+    count = int(grid.inside.sum())
+    if count <= max_voxels:
+        return grid
+    from ..volume import voxelize_interior
+
+    longest = float(np.max(np.ptp(np.asarray(V), axis=0)))
+    resolution = int(longest / grid.spacing * (max_voxels / count) ** (1.0 / 3.0))
+    return voxelize_interior(V, F, resolution=max(resolution, 16))
+
+
 def source_ball_radius(domain: VoxelDomain, centers):
     """Radius (m,) of a small ball around each centre that contains usable voxels: 1.5 voxels,
     or enough to reach the nearest usable voxel (a centre on a very thin part)."""

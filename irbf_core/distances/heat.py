@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
-from .grid import UNREACHABLE, make_domain, source_ball_radius
+from .grid import UNREACHABLE, grid_with_at_most, make_domain, source_ball_radius
 
 
 def _axis_edges(domain):
@@ -67,15 +67,9 @@ class HeatDistance:
                  max_voxels=20000):
         if grid is None:
             raise ValueError("heat needs the interior grid")
-        count = int(grid.inside.sum())
-        if count > max_voxels:
-            # Two sparse factorisations grow like n^2 on a 3D grid: a coarser grid of its own
-            # keeps them to seconds, and the heat distance is smooth anyway.
-            from ..volume import voxelize_interior
-
-            longest = float(np.max(np.ptp(np.asarray(V), axis=0)))
-            resolution = int(longest / grid.spacing * (max_voxels / count) ** (1.0 / 3.0))
-            grid = voxelize_interior(V, F, resolution=max(resolution, 16))
+        # Two sparse factorisations grow like n^2 on a 3D grid: a coarser grid of its own
+        # keeps them to seconds, and the heat distance is smooth anyway.
+        grid = grid_with_at_most(grid, V, F, max_voxels)
         self.centers = np.asarray(centers, dtype=np.float64)
         self.domain = d = make_domain(grid, V, F)
         h = grid.spacing

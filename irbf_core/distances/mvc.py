@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from .grid import UNREACHABLE, make_domain
+from .grid import UNREACHABLE, grid_with_at_most, make_domain
 
 _EPS = 1e-9
 
@@ -166,13 +166,8 @@ class MVCDistance:
                  max_voxels=6000):
         if grid is None:
             raise ValueError("mvc needs the interior grid")
-        count = int(grid.inside.sum())
-        if count > max_voxels:
-            from ..volume import voxelize_interior
-
-            longest = float(np.max(np.ptp(np.asarray(V), axis=0)))
-            resolution = int(longest / grid.spacing * (max_voxels / count) ** (1.0 / 3.0))
-            grid = voxelize_interior(V, F, resolution=max(resolution, 16))
+        # MVC cost grows with voxels x boundary faces: a coarser grid of its own.
+        grid = grid_with_at_most(grid, V, F, max_voxels)
         self.domain = d = make_domain(grid, V, F)
         BV, BF = reduced_boundary(d, boundary_faces)
         if progress is not None:
