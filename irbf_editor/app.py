@@ -68,6 +68,8 @@ class EditorView:
         self.sphere_transparency = 0.35
         self.show_centers = False
         self.allow_gizmo_scaling = False
+        self._pending = {}            # slider values not yet applied (applied on release)
+        self.expand_all = False       # open every panel section (tests, screenshots)
         self.path_field = ""
         self.save_field = ""
         self.session_field = "session.json"
@@ -355,7 +357,7 @@ class EditorView:
             fraction, stage = m.progress
             psim.ProgressBar(float(fraction), overlay=f"{stage} {100 * fraction:.0f}%")
 
-        if psim.CollapsingHeader("File", psim.ImGuiTreeNodeFlags_DefaultOpen):
+        if psim.CollapsingHeader("File", self._open_flag(True)):
             _, self.path_field = psim.InputText("##open", self.path_field)
             psim.SameLine()
             if psim.Button("Open mesh/session"):
@@ -373,14 +375,14 @@ class EditorView:
             if psim.Button("Load"):
                 self._try(m.load_session, self.session_field)
 
-        if psim.CollapsingHeader("Interior distance", psim.ImGuiTreeNodeFlags_DefaultOpen):
+        if psim.CollapsingHeader("Interior distance", self._open_flag(True)):
             names = list(DISTANCE_METHODS)
             current = names.index(m.params.distance)
             changed, pick = psim.Combo("distance", current, [DISTANCE_LABELS[n] for n in names])
             if changed and pick != current:
                 self._try(m.set_distance, names[pick])
 
-        if psim.CollapsingHeader("Handles", psim.ImGuiTreeNodeFlags_DefaultOpen):
+        if psim.CollapsingHeader("Handles", self._open_flag(True)):
             _, self.region_radius = psim.SliderFloat("region radius", self.region_radius,
                                                      0.0, 0.3, "%.3f diag")
             changed, self.allow_gizmo_scaling = psim.Checkbox("gizmos can scale",
@@ -408,7 +410,7 @@ class EditorView:
             if psim.Button("Reset pose"):
                 m.reset_pose()
 
-        if psim.CollapsingHeader("Parameters"):
+        if psim.CollapsingHeader("Parameters", self._open_flag(False)):
             p = m.params
             changed, value = psim.InputInt("centres", self.centers_field)
             if changed:
@@ -421,29 +423,17 @@ class EditorView:
                                        if p.sampling in methods else 0, methods)
             if changed:
                 self._try(m.set_param, "sampling", methods[pick])
-            changed, value = psim.SliderInt("max spheres", p.max_spheres, 20, 1000)
-            if changed and psim.IsItemDeactivatedAfterEdit():
-                pass
-            if psim.IsItemDeactivatedAfterEdit():
-                self._try(m.set_param, "max_spheres", int(value))
-            changed, value = psim.SliderFloat("max overlap", p.max_overlap, 0.0, 0.9)
-            if psim.IsItemDeactivatedAfterEdit():
-                self._try(m.set_param, "max_overlap", float(value))
-            changed, value = psim.SliderFloat("h", p.h, 0.02, 0.5)
-            if changed:
-                self._try(m.set_param, "h", float(value))
-            changed, value = psim.SliderFloat("log10 lambda", float(np.log10(p.lam)), -12.0, -3.0)
-            if changed:
-                self._try(m.set_param, "lam", float(10.0 ** value))
-            changed, value = psim.SliderFloat("log10 constraint weight",
-                                              float(np.log10(p.constraint_weight)), 1.0, 7.0)
-            if changed:
-                self._try(m.set_param, "constraint_weight", float(10.0 ** value))
+            self._param_slider("max spheres", "max_spheres", int, 20, 1000)
+            self._param_slider("max overlap", "max_overlap", float, 0.0, 0.9)
+            self._param_slider("h", "h", float, 0.02, 0.5)
+            self._param_slider("log10 lambda", "lam", float, -12.0, -3.0, log=True)
+            self._param_slider("log10 constraint weight", "constraint_weight", float, 1.0, 7.0,
+                               log=True)
             changed, value = psim.SliderInt("iterations per frame", m.iterations_per_frame, 1, 50)
             if changed:
                 m.iterations_per_frame = int(value)
 
-        if psim.CollapsingHeader("Spheres: local shape and volume"):
+        if psim.CollapsingHeader("Spheres: local shape and volume", self._open_flag(False)):
             changed, self.show_spheres = psim.Checkbox("show spheres", self.show_spheres)
             changed, self.sphere_transparency = psim.SliderFloat("transparency",
                                                                  self.sphere_transparency, 0.05, 1.0)
@@ -463,7 +453,7 @@ class EditorView:
                 if changed:
                     self._try(m.set_sphere_scale, b, np.asarray(xyz))
 
-        if psim.CollapsingHeader("Stats", psim.ImGuiTreeNodeFlags_DefaultOpen):
+        if psim.CollapsingHeader("Stats", self._open_flag(True)):
             st = m.stats
             psim.TextUnformatted(f"solve {st['solve_ms']:.2f} ms ({m.iterations_per_frame} it)")
             psim.TextUnformatted(f"evaluate {st['eval_ms']:.2f} ms")
@@ -472,11 +462,34 @@ class EditorView:
             if m.V is not None:
                 psim.TextUnformatted(f"{m.V.shape[0]} vertices, {len(m.handles)} handles")
 
-        if psim.CollapsingHeader("Help"):
+        if psim.CollapsingHeader("Help", self._open_flag(False)):
             for keys, what in HELP:
                 psim.TextUnformatted(f"{keys}: {what}")
             psim.TextUnformatted("Drop a mesh file on the window to open it.")
         psim.PopItemWidth()
+
+    def _open_flag(self, default_open):
+        import polyscope.imgui as psim
+
+        if self.expand_all:  # ImGui remembers a collapsed header: force it open
+            psim.SetNextItemOpen(True, psim.ImGuiCond_Always)
+        return psim.ImGuiTreeNodeFlags_DefaultOpen if default_open else 0
+
+    def _param_slider(self, label, name, kind, lo, hi, log=False):
+        """A slider for a document parameter: it moves freely and the parameter changes once,
+        when the slider is released (one undo step; no recomputation per tick)."""
+        import polyscope.imgui as psim
+
+        value = self._pending.get(name, getattr(self.model.params, name))
+        shown = float(np.log10(value)) if log else value
+        if kind is int:
+            changed, shown = psim.SliderInt(label, int(shown), int(lo), int(hi))
+        else:
+            changed, shown = psim.SliderFloat(label, float(shown), float(lo), float(hi))
+        if changed:
+            self._pending[name] = kind(10.0 ** shown) if log else kind(shown)
+        if psim.IsItemDeactivatedAfterEdit() and name in self._pending:
+            self._try(self.model.set_param, name, self._pending.pop(name))
 
     def files_dropped(self, paths):
         if paths:

@@ -132,3 +132,12 @@ def test_gizmo_scaling_is_an_option(view):
     view.drawn_version = -1
     ticks(2)
     assert next(iter(view.gizmos.values()))[0].get_allow_scaling()
+
+
+def test_every_panel_section_draws_without_error(view):
+    drag_left_prong(view, dx=0.1)
+    view.expand_all = True
+    view.show_spheres = True
+    ticks(5)
+    assert not view.model.error
+    ps.screenshot_to_buffer(include_UI=True)
