@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -568,8 +569,12 @@ def main(argv=None):
         sys.stderr.write(f"irbf-editor: error: {exc}\n")
         return 2
     except RuntimeError as exc:
-        sys.stderr.write(f"irbf-editor: error: cannot open a window ({exc})\n")
-        return 2
+        reason = "no display (is DISPLAY set?)" if "backend" in str(exc) or "glfw" in str(exc).lower() \
+            else str(exc).splitlines()[0][:160]
+        sys.stderr.write(f"irbf-editor: error: cannot open a window: {reason}\n")
+        sys.stderr.flush()
+        # Polyscope's own exit hook would add a traceback about its failed initialisation.
+        os._exit(2)
     import atexit
 
     import polyscope as ps

@@ -195,3 +195,14 @@ def test_a_mesh_of_two_million_vertices_works(tmp_path):
     model.set_handle_transform(0, T)
     model.step()
     assert np.all(np.isfinite(model.posed)) and not model.error
+
+
+def test_editor_without_a_display_says_so_in_one_line():
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([sys.executable, "-m", "irbf_editor"], capture_output=True, text=True,
+                       cwd=ROOT, env=env, timeout=120)
+    ours = [line for line in (p.stdout + p.stderr).splitlines() if not line.startswith("[polyscope]")]
+    assert p.returncode == 2
+    assert ours == ["irbf-editor: error: cannot open a window: no display (is DISPLAY set?)"], ours
