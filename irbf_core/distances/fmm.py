@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import UNREACHABLE, make_domain, source_ball_radius
+from .grid import UNREACHABLE, DetourDistance, make_domain, source_ball_radius
 
 
-class FMMDistance:
+class FMMDistance(DetourDistance):
     """Interior distance by fast marching from each centre through the usable voxels.
 
     Each centre starts a front on a small ball around it (so its exact position counts, not
@@ -63,8 +63,5 @@ class FMMDistance:
             if progress is not None and (j % 8 == 0 or j == len(self.centers) - 1):
                 progress((j + 1) / len(self.centers))
         # usable voxels in box order equal argwhere(usable) order (both C order).
-        self.fields = d.extend(values)
+        self._set_detour(d, values)
 
-    def __call__(self, points):
-        """Distances (n, m) from every centre to ``points`` (n, 3)."""
-        return self.domain.sample(self.fields, points)

@@ -223,6 +223,54 @@ def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
                        offset_to_usable=dist[active] * grid.spacing)
 
 
+class DetourDistance:
+    """Shared evaluation of the grid methods: ``d(p, c) = |p - c| + detour_c(p)``.
+
+    A grid method's distance is stored as its excess over the straight line, ``detour =
+    max(d_grid - |p - c|, 0)``: zero wherever the straight path stays inside, smooth where it
+    grows behind an obstacle. Only that field is interpolated; the Euclidean part is exact at
+    every point. Storing the whole distance instead printed the staircase of the voxel boundary
+    onto posed surfaces as rings at voxel spacing (surface ARAP energy of the survey cylinder
+    0.21 against 0.03 with Euclidean distances).
+    """
+
+    def _set_detour(self, domain, values_usable, sigma=1.0):
+        ijk = np.argwhere(domain.usable)
+        P = domain.grid.voxel_centers(ijk)
+        E = np.linalg.norm(P[None, :, :] - self.centers[:, None, :], axis=2)
+        detour = np.maximum(np.asarray(values_usable, dtype=np.float64) - E, 0.0)
+        if sigma:
+            detour = smooth_on_usable(domain, detour.astype(np.float32), sigma)
+        full = np.empty((detour.shape[0], domain.n_active), dtype=np.float32)
+        usable = domain.usable_mask_compact()
+        full[:, usable] = detour
+        full[:, ~usable] = full[:, domain.nearest_usable[~usable]]
+        self.domain = domain
+        self.fields = full
+
+    def __call__(self, points):
+        """Distances (n, m) from every centre to ``points`` (n, 3)."""
+        P = np.asarray(points, dtype=np.float64)
+        C = self.centers
+        d2 = (np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ C.T + np.einsum("ij,ij->i", C, C)[None])
+        return np.sqrt(np.maximum(d2, 0.0)) + self.domain.sample(self.fields, P, grow=False)
+
+
+def smooth_on_usable(domain: VoxelDomain, values, sigma=1.0):
+    """Gaussian smoothing (sigma in voxels) of fields (k, nu) on the usable voxels, normalised
+    by the smoothed mask so only usable voxels contribute (nothing leaks across a barrier:
+    usable voxels on the two sides of a gap are at least three voxels apart)."""
+    usable = domain.usable
+    ijk = tuple(np.argwhere(usable).T)
+    weight = ndimage.gaussian_filter(usable.astype(np.float32), sigma, mode="constant", truncate=1.0)[ijk]
+    out = np.empty_like(values)
+    field = np.zeros(usable.shape, dtype=np.float32)
+    for k in range(values.shape[0]):
+        field[ijk] = values[k]
+        out[k] = ndimage.gaussian_filter(field, sigma, mode="constant", truncate=1.0)[ijk] / weight
+    return out
+
+
 def grid_with_at_most(grid: InteriorGrid, V, F, max_voxels):
     """``grid`` itself, or a coarser interior grid of the same shape with about ``max_voxels``
     inside voxels (methods whose cost grows fast with the voxel count use their own)."""

@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
-from .grid import UNREACHABLE, grid_with_at_most, make_domain, source_ball_radius
+from .grid import UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, source_ball_radius
 
 
 def _axis_edges(domain):
@@ -44,7 +44,7 @@ def _spd_factor(A):
                 options=dict(SymmetricMode=True))
 
 
-class HeatDistance:
+class HeatDistance(DetourDistance):
     """Interior distance by the heat method on the usable voxels.
 
     Parameters
@@ -136,10 +136,7 @@ class HeatDistance:
             dist = phi[:, j] - shift
             source_piece = label[near[0]]
             values[j] = np.where(label == source_piece, np.maximum(dist, 0.0), e + UNREACHABLE)
-        self.fields = d.extend(values)
+        self._set_detour(d, values)
         if progress is not None:
             progress(1.0)
 
-    def __call__(self, points):
-        """Distances (n, m) from every centre to ``points`` (n, 3)."""
-        return self.domain.sample(self.fields, points)
