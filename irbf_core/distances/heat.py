@@ -54,11 +54,12 @@ class HeatDistance(DetourDistance):
     grid : InteriorGrid
     progress : callable or None
     time_factor : float
-        ``t = (time_factor * h)^2`` with h the voxel size. Measured (docs/distances.md): factor
-        0.5 keeps convex solids within 1.7% (sphere) and 0.6% (box) of Euclidean, the U within
-        1.9% of its path, and lets a posed prong drag its neighbour across a 1.2% gap by only
-        1.1%; Crane et al.'s factor 1 (mean edge length squared) gives 1.6% / 0.5%, 4.3% and
-        3.4%; factor 3 gives 3.6% / 2.4% in convex solids.
+        ``t = (time_factor * h)^2`` with h the voxel size. Chosen when the whole distance was
+        stored (before the detour formulation): factor 0.5 kept convex solids within 1.7%
+        (sphere) and 0.6% (box) of Euclidean and the U within 1.9% of its path, against
+        1.6% / 0.5% and 4.3% for Crane et al.'s factor 1 (the mean edge length squared) and
+        3.6% / 2.4% in convex solids for factor 3. Now: 0.2% / 0.0% and 0.8%
+        (docs/distances.md).
     """
 
     name = "heat"
