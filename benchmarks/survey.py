@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _survey import ROOT, load_survey, require_data
+from _survey import load_survey, require_data
 
 
 def surface_arap_energy(V, U, F):

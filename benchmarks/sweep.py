@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import itertools
 
-import numpy as np
 from _survey import SOLIDS, load_survey, pose_metrics, require_data
 
 

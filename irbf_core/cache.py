@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the cached arrays change meaning; old entries then stop matching.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 def cache_dir():

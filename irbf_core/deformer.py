@@ -20,7 +20,7 @@ from .basis import (AFFINE_ROWS, KERNELS, centered_gram, directions_from_gram, e
 from .distances import DISTANCE_METHODS, make_interior_distance
 from .errors import IRBFError
 from .frame import UnitFrame
-from .handles import Handle, check_handles
+from .handles import check_handles
 from .mesh_io import validate_mesh
 from .progress import Progress
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions

@@ -87,7 +87,7 @@ class EditorView:
         m = self.model
         return float(np.linalg.norm(np.ptp(m.V, axis=0))) if m.V is not None else 1.0
 
-    def _sync_scene(self):
+    def _sync_scene(self, pose_changed=False):
         import polyscope as ps
 
         m = self.model
@@ -100,6 +100,7 @@ class EditorView:
                                                  color=tuple(BASE_COLOR))
             self.drawn_mesh = m.V
             self.trackers = None
+            self._spheres_key = None  # remove_all_structures dropped the point clouds
             self.drawn_version = -1
             self.save_field = str(Path(m.mesh_path).with_name(Path(m.mesh_path).stem + "-posed.obj")) \
                 if m.mesh_path else "posed.obj"
@@ -112,7 +113,7 @@ class EditorView:
         if self.drawn_version != m.version and self.dragging is None:
             self._draw_handles()
             self.drawn_version = m.version
-        self._draw_spheres()
+        self._draw_spheres(pose_changed)
 
     def _draw_handles(self):
         m = self.model
@@ -157,12 +158,24 @@ class EditorView:
         self.gizmos = {}
         self._gizmo_layout = None
 
-    def _draw_spheres(self):
+    def _draw_spheres(self, pose_changed=False):
+        """Spheres and centres follow the pose. They are registered again only when what they
+        show changes (visibility, selection, transparency, a new deformer); otherwise their
+        positions are updated, and only on frames where the pose moved."""
         import polyscope as ps
 
         if self.trackers is None:
             return
         d, sphere_pos, center_pos, radii = self.trackers
+        key = (id(d), self.show_spheres, self.show_centers, self.sphere_transparency,
+               self.model.selected_sphere)
+        if key == getattr(self, "_spheres_key", None):
+            if pose_changed and self.show_spheres:
+                ps.get_point_cloud("spheres").update_point_positions(sphere_pos())
+            if pose_changed and self.show_centers:
+                ps.get_point_cloud("centers").update_point_positions(center_pos())
+            return
+        self._spheres_key = key
         self.mesh.set_transparency(0.45 if self.show_spheres else 1.0)
         if self.show_spheres:
             pc = ps.register_point_cloud("spheres", sphere_pos(), enabled=True,
@@ -206,13 +219,14 @@ class EditorView:
         self._read_gizmos()
         self._mouse()
         self._keys()
-        if m.step():
+        pose_changed = m.step()
+        if pose_changed:
             self.mesh.update_vertex_positions(m.posed)
             if self.frame_count % 10 == 0:
                 m.update_stats()
         if self.dragging is None:
             m.autosave()
-        self._sync_scene()
+        self._sync_scene(pose_changed)
         if self.dragging is not None and not psim.IsMouseDown(0):
             self.end_drag()
 

@@ -1,7 +1,6 @@
 """Property-based: whatever handles and transforms, the solver returns finite positions and
 never raises."""
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 

@@ -143,7 +143,6 @@ def test_group_moments_give_the_direct_constraint_terms(capsule_deformer, capsul
     fast = _SoftTerm(data, group_constraint_terms(d._moments, d._transforms_unit))
     assert np.allclose(direct.BtD, fast.BtD) and np.isclose(direct.DtD, fast.DtD)
     # and the explicit targets are the handles' transforms of the rest vertices
-    ids = d._constrained
     assert np.allclose(d.frame.from_unit(Q), np.vstack([h.targets(V) for h in d.handles])[
         np.argsort(np.concatenate([h.vertices for h in d.handles]))])
 

@@ -57,8 +57,7 @@ def distance_to_arrays(distance):
     if domain is not None:
         out.update(domain.grid.to_arrays())
         out.update({"usable": domain.usable, "active_ijk": domain.active_ijk.astype(np.int32),
-                    "nearest_usable": domain.nearest_usable,
-                    "offset_to_usable": domain.offset_to_usable, "fields": distance.fields})
+                    "nearest_usable": domain.nearest_usable, "fields": distance.fields})
     if hasattr(distance, "center_embedding"):
         out["center_embedding"] = distance.center_embedding
     return out
@@ -81,8 +80,7 @@ def distance_from_arrays(name, arrays):
         index[tuple(active_ijk.T)] = np.arange(active_ijk.shape[0])
         obj.domain = VoxelDomain(grid=grid, usable=np.asarray(arrays["usable"], dtype=bool),
                                  active=active, index=index, active_ijk=active_ijk,
-                                 nearest_usable=np.asarray(arrays["nearest_usable"], dtype=np.int64),
-                                 offset_to_usable=np.asarray(arrays["offset_to_usable"]))
+                                 nearest_usable=np.asarray(arrays["nearest_usable"], dtype=np.int64))
         obj.fields = np.asarray(arrays["fields"])
     if "center_embedding" in arrays:
         obj.center_embedding = np.asarray(arrays["center_embedding"], dtype=np.float64)

@@ -4,6 +4,18 @@ from __future__ import annotations
 import numpy as np
 
 
+def pairwise_distances(P, C):
+    """Euclidean distances (n, m) between the rows of P (n, k) and of C (m, k).
+
+    ``|p|^2 - 2 p.c + |c|^2`` with one matrix product: several times faster than cdist here.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    d2 = (np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ C.T
+          + np.einsum("ij,ij->i", C, C)[None, :])
+    return np.sqrt(np.maximum(d2, 0.0))
+
+
 class EuclideanDistance:
     """``d(p, c) = ||p - c||``.
 
@@ -21,8 +33,4 @@ class EuclideanDistance:
 
     def __call__(self, points):
         """Distances (n, m) from every centre to ``points`` (n, 3)."""
-        P = np.asarray(points, dtype=np.float64)
-        # |p|^2 - 2 p.c + |c|^2 with one matrix product: several times faster than cdist here.
-        d2 = (np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ self.centers.T
-              + np.einsum("ij,ij->i", self.centers, self.centers)[None, :])
-        return np.sqrt(np.maximum(d2, 0.0))
+        return pairwise_distances(points, self.centers)

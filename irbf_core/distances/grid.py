@@ -16,6 +16,7 @@ import numpy as np
 from scipy import ndimage
 
 from ..volume import InteriorGrid, winding_number_inside
+from .euclidean import pairwise_distances
 
 #: Distance given to points a centre cannot reach (another part of the shape), in unit-frame
 #: lengths added to the Euclidean distance: far beyond any path inside a unit-diagonal shape, yet
@@ -98,8 +99,6 @@ class VoxelDomain:
     active_ijk : (na, 3) int64 array
     nearest_usable : (na,) int64 array
         For each active voxel, the compact index of the nearest usable voxel.
-    offset_to_usable : (na,) float64 array
-        Distance from each active voxel centre to that usable voxel centre.
     """
 
     grid: InteriorGrid
@@ -108,7 +107,6 @@ class VoxelDomain:
     index: np.ndarray
     active_ijk: np.ndarray
     nearest_usable: np.ndarray
-    offset_to_usable: np.ndarray
 
     @property
     def n_active(self):
@@ -121,27 +119,23 @@ class VoxelDomain:
     def active_centers(self):
         return self.grid.voxel_centers(self.active_ijk)
 
-    def extend(self, values_usable):
-        """Fill a field given on the usable voxels out to all active voxels.
+    def _active_tree(self):
+        """KD-tree of the active voxel centres, built once (far-point fallback of sample)."""
+        if getattr(self, "_tree", None) is None:
+            from scipy.spatial import cKDTree
 
-        Parameters
-        ----------
-        values_usable : (k, nu) array
-            k fields on the usable voxels, in the order of ``np.argwhere(usable)`` restricted
-            to the active order (i.e. ``compact[usable_mask_compact()]``).
+            self._tree = cKDTree(self.active_centers())
+        return self._tree
 
-        Returns
-        -------
-        (k, na) array
-            Outside the usable voxels a field takes its nearest usable value plus the
-            distance to it (distances keep growing outward, roughly).
-        """
+    def fill_from_usable(self, values_usable):
+        """Fields (k, na) on all active voxels from fields (k, nu) on the usable ones (in the
+        order of ``np.argwhere(usable)``): every other active voxel, across a slit or outside,
+        copies its nearest usable voxel, so a point in a gap belongs to its own side."""
         values_usable = np.atleast_2d(values_usable)
-        usable_compact = np.flatnonzero(self.usable_mask_compact())
+        usable = self.usable_mask_compact()
         full = np.empty((values_usable.shape[0], self.n_active), dtype=values_usable.dtype)
-        full[:, usable_compact] = values_usable
-        outside = np.flatnonzero(~self.usable_mask_compact())
-        full[:, outside] = full[:, self.nearest_usable[outside]] + self.offset_to_usable[outside]
+        full[:, usable] = values_usable
+        full[:, ~usable] = full[:, self.nearest_usable[~usable]]
         return full
 
     def sample(self, fields, points, chunk=20000, grow=True):
@@ -185,10 +179,7 @@ class VoxelDomain:
             out[s:s + chunk] = acc / np.where(missing, 1.0, wsum)[:, None]
             if missing.any():
                 # Far outside: nearest active voxel plus the way there.
-                centers = self.active_centers()
-                from scipy.spatial import cKDTree
-
-                dist, nearest = cKDTree(centers).query(P[missing])
+                dist, nearest = self._active_tree().query(P[missing])
                 out[s:s + chunk][missing] = fields[:, nearest].T + (dist[:, None] if grow else 0.0)
         return out
 
@@ -216,11 +207,10 @@ def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
     index = np.full(grid.shape, -1, dtype=np.int64)
     index[tuple(active_ijk.T)] = np.arange(active_ijk.shape[0])
     # Nearest usable voxel of every voxel (exact Euclidean, in voxel units).
-    dist, nearest = ndimage.distance_transform_edt(~usable, return_indices=True)
+    nearest = ndimage.distance_transform_edt(~usable, return_distances=False, return_indices=True)
     near_ijk = np.stack([n[active] for n in nearest], axis=1)
     return VoxelDomain(grid=grid, usable=usable, active=active, index=index,
-                       active_ijk=active_ijk, nearest_usable=index[tuple(near_ijk.T)],
-                       offset_to_usable=dist[active] * grid.spacing)
+                       active_ijk=active_ijk, nearest_usable=index[tuple(near_ijk.T)])
 
 
 class DetourDistance:
@@ -241,19 +231,13 @@ class DetourDistance:
         detour = np.maximum(np.asarray(values_usable, dtype=np.float64) - E, 0.0)
         if sigma:
             detour = smooth_on_usable(domain, detour.astype(np.float32), sigma)
-        full = np.empty((detour.shape[0], domain.n_active), dtype=np.float32)
-        usable = domain.usable_mask_compact()
-        full[:, usable] = detour
-        full[:, ~usable] = full[:, domain.nearest_usable[~usable]]
         self.domain = domain
-        self.fields = full
+        self.fields = domain.fill_from_usable(detour.astype(np.float32))
 
     def __call__(self, points):
         """Distances (n, m) from every centre to ``points`` (n, 3)."""
         P = np.asarray(points, dtype=np.float64)
-        C = self.centers
-        d2 = (np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ C.T + np.einsum("ij,ij->i", C, C)[None])
-        return np.sqrt(np.maximum(d2, 0.0)) + self.domain.sample(self.fields, P, grow=False)
+        return pairwise_distances(P, self.centers) + self.domain.sample(self.fields, P, grow=False)
 
 
 def smooth_on_usable(domain: VoxelDomain, values, sigma=1.0):

@@ -19,6 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from .euclidean import pairwise_distances
 from .grid import UNREACHABLE, grid_with_at_most, make_domain
 
 _EPS = 1e-9
@@ -194,8 +195,7 @@ class MVCDistance:
             if n_parts > 1:
                 f[idx, dims + k] = UNREACHABLE / np.sqrt(2.0)
         # Evaluated on the usable voxels only (inside the reduced boundary, where MVC
-        # interpolate); the other active voxels, across slits or outside, copy their nearest
-        # usable voxel, so a point in a gap belongs to its own side.
+        # interpolate); VoxelDomain.fill_from_usable gives the other active voxels.
         P = d.grid.voxel_centers(d.active_ijk[d.usable_mask_compact()])
 
         if n_parts > 1:
@@ -219,11 +219,7 @@ class MVCDistance:
                 embedding[r] = lam @ f[used]
                 if progress is not None:
                     progress(0.25 + 0.7 * min(1.0, (s + r.size) / max(P.shape[0], 1)))
-        full = np.empty((d.n_active, embedding.shape[1]))
-        usable = d.usable_mask_compact()
-        full[usable] = embedding
-        full[~usable] = full[d.nearest_usable[~usable]]
-        self.fields = full.T.copy()  # (k, na)
+        self.fields = d.fill_from_usable(embedding.T)  # (k, na)
         self.centers = np.asarray(centers, dtype=np.float64)
         self.center_embedding = d.sample(self.fields, self.centers, grow=False)
         self.boundary = (BV, BF)
@@ -232,8 +228,5 @@ class MVCDistance:
 
     def __call__(self, points):
         """Distances (n, m) from every centre to ``points`` (n, 3)."""
-        E = self.domain.sample(self.fields, points, grow=False)
-        C = self.center_embedding
-        d2 = (np.einsum("ij,ij->i", E, E)[:, None] - 2.0 * E @ C.T
-              + np.einsum("ij,ij->i", C, C)[None, :])
-        return np.sqrt(np.maximum(d2, 0.0))
+        return pairwise_distances(self.domain.sample(self.fields, points, grow=False),
+                                  self.center_embedding)
