@@ -23,13 +23,14 @@ from .frame import UnitFrame
 from .handles import check_handles
 from .mesh_io import validate_mesh
 from .progress import Progress
+from .proxy import Proxy, build_proxy, display_positions, proxy_rows
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
 from .rigidity import rest_edges, sphere_weights, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
 from .solver import (CONSTRAINT_MODES, energy, group_constraint_terms, group_moments,
                      group_targets, solver_precompute, solver_solve)
 from .spheres import SPHERE_METHODS, fill_spheres
-from .volume import voxelize_interior
+from .volume import vertex_normals, voxelize_interior
 
 
 #: Rows per chunk when the per-vertex arrays are built (bounds the float64 temporaries).
@@ -44,7 +45,9 @@ class IRBFParams:
     """Every setting of the pipeline; lengths are in the unit frame (bounding-box diagonal 1).
 
     The defaults were chosen by sweeps on the deformation survey (``benchmarks/sweep.py``,
-    numbers in ``docs/parameters.md``).
+    numbers in ``docs/parameters.md``). Meshes of more than ``proxy_threshold`` vertices are
+    displayed through about ``proxy_size`` proxies (:mod:`irbf_core.proxy`; both measured by
+    ``benchmarks/proxy_error.py``); 0 turns proxies off.
     """
 
     distance: str = "euclidean"
@@ -65,6 +68,8 @@ class IRBFParams:
     constraint_mode: str = "auto"
     iterations: int = 10
     seed: int = 0
+    proxy_threshold: int = 200_000
+    proxy_size: int = 25_000
 
     def check(self):
         """Raise IRBFError on a value the pipeline cannot use."""
@@ -80,6 +85,9 @@ class IRBFParams:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise IRBFError(f"{name} must be positive (got {value})")
+        if self.proxy_threshold < 0 or self.proxy_size < 1:
+            raise IRBFError(f"proxy_threshold must be >= 0 (0: never) and proxy_size >= 1 "
+                            f"(got {self.proxy_threshold}, {self.proxy_size})")
         if self.iterations < 0:
             raise IRBFError(f"iterations must be >= 0 (got {self.iterations})")
         return self
@@ -97,7 +105,8 @@ class IRBFParams:
 
     #: Parameters that change the precomputation (the rest only change the solve).
     PRECOMPUTE_KEYS = ("distance", "n_centers", "sampling", "sphere_method", "grid_resolution",
-                       "radius_factor", "max_overlap", "min_sphere_radius", "max_spheres", "seed")
+                       "radius_factor", "max_overlap", "min_sphere_radius", "max_spheres", "seed",
+                       "proxy_threshold", "proxy_size")
 
 
 class Deformer:
@@ -144,6 +153,7 @@ class Deformer:
         self._groups = []  # rows of the constrained ids owned by each handle
         self._transforms_unit = np.zeros((0, 4, 4))
         self._solver = None
+        self._Vn32 = None
 
     # ----------------------------------------------------------------- precomputation
     def _precompute(self, progress, density, cache):
@@ -192,8 +202,14 @@ class Deformer:
         D_minus = self.distance(minus.reshape(-1, 3))
         # Distances are kept at float32 precision (1e-7 relative, far below any grid's error)
         # in this path and in the cache alike, so a cached open gives the same pose bit for bit.
-        D_vertices = np.empty((self.Vn.shape[0], self.m), dtype=np.float32)
-        for s in range(0, self.Vn.shape[0], _CHUNK):
+        self.proxy = None
+        if 0 < p.proxy_threshold < self.Vn.shape[0] and p.proxy_size < self.Vn.shape[0]:
+            self.proxy = build_proxy(self.Vn, vertex_normals(self.Vn, self.F), p.proxy_size)
+        # On a proxy the basis rows come from the distance itself (float64: they are
+        # differenced for the Jacobian), so no per-vertex distances are stored.
+        n_rows = self.Vn.shape[0] if self.proxy is None else 0
+        D_vertices = np.empty((n_rows, self.m), dtype=np.float32)
+        for s in range(0, n_rows, _CHUNK):
             D_vertices[s:s + _CHUNK] = self.distance(self.Vn[s:s + _CHUNK])
         D_plus, D_minus = (D.astype(np.float32).astype(np.float64) for D in (D_plus, D_minus))
         self.timings["distances"] = clock() - t
@@ -220,6 +236,8 @@ class Deformer:
                   "D_minus": self._D_structure[1].astype(np.float32),
                   "D_vertices": self._D_vertices.astype(np.float32, copy=False)}
         arrays.update({"distance/" + k: v for k, v in distance_to_arrays(self.distance).items()})
+        if self.proxy is not None:
+            arrays.update(self.proxy.to_arrays())
         return arrays
 
     def _restore(self, a):
@@ -229,7 +247,10 @@ class Deformer:
         from .volume import InteriorGrid
 
         try:
-            if a["D_vertices"].shape[0] != self.V.shape[0]:
+            self.proxy = Proxy.from_arrays(a) if "proxy_ids" in a else None
+            if self.proxy is not None and self.proxy.nearest.shape[0] != self.V.shape[0]:
+                return False
+            if a["D_vertices"].shape[0] != (self.V.shape[0] if self.proxy is None else 0):
                 return False
             self.grid = InteriorGrid.from_arrays(a)
             self.spheres = Spheres(a["sphere_centers"], a["sphere_radii"])
@@ -247,18 +268,23 @@ class Deformer:
     def _set_basis(self, D_plus, D_minus, D_vertices, plus, minus):
         h, kernel = self.params.h, self.params.kernel
         self._D_structure = (D_plus, D_minus)
-        self._D_vertices = D_vertices  # (n, m) float32: the largest array we keep
+        self._D_vertices = D_vertices  # (n, m) float32 without a proxy: the largest array we keep
         phi_plus = normalized_rbf(D_plus, h, kernel=kernel)
         phi_minus = normalized_rbf(D_minus, h, kernel=kernel)
-        n = self.Vn.shape[0]
+        if self.proxy is None:
+            points = self.Vn
+        else:
+            points = self.Vn[self.proxy.ids]
+            D_vertices = self.distance(points)
+        n = points.shape[0]
         chunks = [slice(s, min(s + _CHUNK, n)) for s in range(0, n, _CHUNK)]
 
         def phi_vertices(c):
             return normalized_rbf(D_vertices[c], h, kernel=kernel)
 
         # Coefficients live in the numerically expressible directions a = W z (see
-        # reduced_rbf_directions); every matrix below is in z. The vertex block streams in
-        # chunks so that no (n, m) float64 array is ever held.
+        # reduced_rbf_directions); every matrix below is in z. The vertex block (on a proxy,
+        # the proxies stand for the vertices) streams in chunks: no (n, m) float64 array.
         gram = sum(centered_gram(phi_vertices(c)) for c in chunks) / n
         gram = gram + centered_gram(phi_plus) / phi_plus.shape[0] \
             + centered_gram(phi_minus) / phi_minus.shape[0]
@@ -266,18 +292,32 @@ class Deformer:
         W = self.rbf_directions
         edges = (plus - minus).reshape(-1, 3)
         self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), (phi_plus - phi_minus) @ W])
+        self._rest_edges = rest_edges(self.spheres.radii)
+        self.weights = sphere_weights(self.spheres.radii, self.params.weight_power)
+        if self.proxy is not None:
+            # Rows and Jacobian rows of the proxies, transposed (r, 4 n_p), float32.
+            self._basis_T = None
+            self._proxy_T = np.ascontiguousarray(
+                proxy_rows(self._exact_rows, points).T.astype(np.float32))
+            return
         # float32 halves the per-frame memory traffic; the affine part stays float64 (exact).
         # The display basis, transposed: rows [x, y, z, 1, (phi W)^T] of shape (4 + r, n), float32.
         # One (3, K) x (K, n) product per frame then gives every vertex (measured 1.6 ms for
         # the armadillo against 3.2 ms for a row-major product plus a separate affine part).
         basis_T = np.empty((AFFINE_ROWS + W.shape[1], n), dtype=np.float32)
-        basis_T[:3] = self.Vn.T
+        basis_T[:3] = points.T
         basis_T[3] = 1.0
         for c in chunks:
             basis_T[AFFINE_ROWS:, c] = (phi_vertices(c) @ W).T
         self._basis_T = basis_T
-        self._rest_edges = rest_edges(self.spheres.radii)
-        self.weights = sphere_weights(self.spheres.radii, self.params.weight_power)
+
+    def _exact_rows(self, P, chunk=_CHUNK):
+        """Reduced RBF rows (len(P), r) float64 of unit-frame points ``P``, from the distance."""
+        out = np.empty((P.shape[0], self.rbf_directions.shape[1]))
+        for s in range(0, P.shape[0], chunk):
+            out[s:s + chunk] = normalized_rbf(self.distance(P[s:s + chunk]), self.params.h,
+                                              kernel=self.params.kernel) @ self.rbf_directions
+        return out
 
     @property
     def m(self):
@@ -286,8 +326,17 @@ class Deformer:
 
     @property
     def phi_vertices(self):
-        """Reduced RBF rows of the vertices, (n, r) float32 (a view of the display basis)."""
-        return self._basis_T[AFFINE_ROWS:].T
+        """Reduced RBF rows of the vertices, (n, r) float32: a view of the display basis, or,
+        on a proxy, computed for every vertex (large: n x r)."""
+        if self.proxy is None:
+            return self._basis_T[AFFINE_ROWS:].T
+        return self.vertex_rbf_rows(np.arange(self.Vn.shape[0])).astype(np.float32)
+
+    def vertex_rbf_rows(self, ids):
+        """Exact reduced RBF rows (len(ids), r) float64 of the vertices ``ids``."""
+        if self.proxy is None:
+            return self._basis_T[AFFINE_ROWS:, ids].T.astype(np.float64)
+        return self._exact_rows(self.Vn[np.asarray(ids)])
 
     @property
     def rank(self):
@@ -368,7 +417,7 @@ class Deformer:
         if self._solver is None:
             t = time.perf_counter()
             ids = self._constrained if self._constrained is not None else np.zeros(0, np.int64)
-            B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.phi_vertices[ids]])
+            B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
             p = self.params
             self._solver = solver_precompute(self.G, self.weights, B, p.lam, p.constraint_weight,
                                              p.constraint_mode)
@@ -436,7 +485,9 @@ class Deformer:
     # ----------------------------------------------------------------- evaluation
     def vertices(self):
         """Posed mesh vertices (n, 3) float64 in the user's frame, evaluated in float64."""
-        return self.frame.from_unit(evaluate(self.Vn, self.phi_vertices, self.X, exact=True))
+        if self.proxy is None:
+            return self.frame.from_unit(evaluate(self.Vn, self.phi_vertices, self.X, exact=True))
+        return self.evaluate(self.V)  # exact, not the proxy transfer of the display
 
     def display_vertices(self):
         """Posed mesh vertices (n, 3) float32 for drawing: the per-frame path, one float32
@@ -444,9 +495,15 @@ class Deformer:
         of the shape's size)."""
         X = self.X * self.frame.scale
         X[3] += self.frame.center
-        return (X.T.astype(np.float32) @ self._basis_T).T
+        if self.proxy is None:
+            return (X.T.astype(np.float32) @ self._basis_T).T
+        if self._Vn32 is None:
+            self._Vn32 = self.Vn.astype(np.float32)
+        # The frame change is in X; the proxies' offsets stay in the unit frame, which is
+        # where the Jacobian rows differentiate.
+        return display_positions(self._Vn32, X[:3], X[3], self.proxy, self._proxy_T, X[AFFINE_ROWS:])
 
-    def evaluate(self, points, chunk=200_000):
+    def evaluate(self, points, chunk=_CHUNK):
         """Deform any points (k, 3) of the user's frame (another mesh, a point cloud) with the
         current coefficients; returns (k, 3) in the user's frame."""
         P = self.frame.to_unit(np.asarray(points, dtype=np.float64).reshape(-1, 3))

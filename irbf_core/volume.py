@@ -152,3 +152,18 @@ def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio
     depth = ndimage.distance_transform_edt(inside) * spacing
     return InteriorGrid(origin=origin, spacing=spacing, inside=inside, depth=depth,
                         is_shell=is_shell, shell_thickness=thickness)
+
+
+def vertex_normals(V, F):
+    """Area-weighted unit vertex normals (n, 3); zero for a vertex in no (non-degenerate) face.
+
+    Orientation follows the faces; it only has to be consistent within a part (the proxy
+    transfer compares normals of nearby vertices).
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    face_normals = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])  # 2 x area
+    N = np.stack([np.bincount(F.ravel(), np.repeat(face_normals[:, c], 3), minlength=V.shape[0])
+                  for c in range(3)], axis=1)
+    length = np.linalg.norm(N, axis=1, keepdims=True)
+    return np.divide(N, length, out=np.zeros_like(N), where=length > 0)

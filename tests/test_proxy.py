@@ -1,0 +1,109 @@
+"""Display through proxies: spread, no gluing across gaps, exact for affine fields, close to the
+exact map for a real pose, same result from the cache."""
+import numpy as np
+import pytest
+import trimesh
+
+from conftest import capsule, end_handles
+from irbf_core import Deformer, Handle, IRBFParams
+from irbf_core.proxy import build_proxy, proxy_rows, select_proxy
+from irbf_core.shapes import tuning_fork
+from irbf_core.volume import vertex_normals
+
+
+def fine_capsule():
+    return capsule(count=(64, 64))  # 4k vertices: enough for 500 proxies to stand for them
+
+
+PROXY = IRBFParams(n_centers=60, grid_resolution=40, proxy_threshold=1, proxy_size=500)
+
+
+def test_proxies_are_about_as_many_as_asked_and_spread_evenly():
+    V, F = fine_capsule()
+    ids = select_proxy(V, 500)
+    assert 450 <= ids.size <= 550 and np.all(np.diff(ids) > 0)
+    spacing = np.sqrt(trimesh.Trimesh(V, F).area / ids.size)
+    gap = np.linalg.norm(V[:, None] - V[ids][None], axis=2).min(axis=1)
+    assert gap.max() <= 1.5 * spacing  # no vertex far from every proxy
+
+
+def test_no_vertex_takes_a_proxy_across_a_thin_gap():
+    V, F = tuning_fork(gap=0.02, subdivisions=4)
+    proxy = build_proxy(V, vertex_normals(V, F), 300)
+    # Facing sides of the prongs: x within the gap's width of 0, above the base.
+    near_gap = np.flatnonzero((np.abs(V[:, 0]) < 0.02) & (V[:, 2] > 0.4))
+    assert near_gap.size > 0
+    own_side = np.sign(V[near_gap, 0]) == np.sign(V[proxy.ids[proxy.nearest[near_gap]], 0])
+    assert own_side.all()
+
+
+def test_taylor_step_reproduces_a_linear_field():
+    V, F = fine_capsule()
+    proxy = build_proxy(V, vertex_normals(V, F), 200)
+    L = np.random.default_rng(1).normal(size=(3, 5))
+
+    def rows_at(P):  # a field linear in the position: the Taylor step must be exact
+        return P @ L
+
+    R = proxy_rows(rows_at, V[proxy.ids])
+    n_p = proxy.ids.size
+    value, jac = R[:n_p], R[n_p:].reshape(3, n_p, -1)
+    step = np.einsum("pi,ipr->pr", proxy.offsets.astype(np.float64), jac[:, proxy.nearest])
+    assert np.allclose(value[proxy.nearest] + step, V @ L, atol=1e-5)
+
+
+@pytest.fixture(scope="module")
+def posed():
+    V, F = fine_capsule()
+    low, high = end_handles(V)
+    T = np.eye(4)
+    T[:3, :3] = trimesh.transformations.rotation_matrix(0.8, [1, 0, 0])[:3, :3]
+    T[1, 3] = 0.5
+    d = Deformer(V, F, PROXY)
+    d.set_handles([Handle(low), Handle(high, T)])
+    d.solve(50)
+    return V, F, d
+
+
+def test_display_on_proxies_follows_the_exact_map(posed):
+    V, F, d = posed
+    assert d.proxy is not None and d.proxy.ids.size < V.shape[0] / 4
+    diag = np.linalg.norm(np.ptp(V, axis=0))
+    exact, shown = d.vertices(), d.display_vertices()
+    moved = np.linalg.norm(exact - V, axis=1).max() / diag
+    err = np.linalg.norm(shown - exact, axis=1) / diag
+    assert moved > 0.2  # a real bend, not the rest pose
+    assert err.max() < 2e-3 and err.mean() < 2e-4
+
+
+def test_vertices_on_a_proxy_are_the_exact_map(posed):
+    V, F, d = posed
+    assert np.allclose(d.vertices(), d.evaluate(V), atol=1e-12)
+
+
+def test_rigid_motion_of_all_handles_is_exact_on_the_display():
+    V, F = fine_capsule()
+    low, high = end_handles(V)
+    T = np.eye(4)
+    T[:3, :3] = trimesh.transformations.rotation_matrix(0.5, [0, 1, 1])[:3, :3]
+    T[:3, 3] = [0.3, -0.2, 0.1]
+    d = Deformer(V, F, PROXY)
+    d.set_handles([Handle(low, T), Handle(high, T)])
+    d.solve(5)
+    target = V @ T[:3, :3].T + T[:3, 3]
+    assert np.abs(d.display_vertices() - target).max() < 1e-4
+
+
+def test_cached_proxy_gives_the_same_display(tmp_path):
+    V, F = fine_capsule()
+    low, high = end_handles(V)
+    T = np.eye(4)
+    T[0, 3] = 0.4
+    shown = []
+    for _ in range(2):
+        d = Deformer(V, F, PROXY, cache=tmp_path)
+        d.set_handles([Handle(low), Handle(high, T)])
+        d.solve(20)
+        shown.append(d.display_vertices())
+    assert d.cache_hit
+    assert np.abs(shown[0] - shown[1]).max() < 1e-6
