@@ -5,7 +5,9 @@
 For every mesh and proxy size: the armadillo's lowest 3% of vertices stay put, the highest 3%
 are rotated by 37 degrees and shifted by 15% of the diagonal (a large pose), 100 iterations.
 The error is the distance between the per-frame display positions (proxy transfer, float32)
-and the exact IRBF map of the same coefficients, as a fraction of the bounding-box diagonal.
+and the exact IRBF map of the same coefficients, as a fraction of the bounding-box diagonal;
+"handle err" is how far the displayed handle is from its target (the solve's own residual is
+part of it). The display time is the median over 10 frames of solve then display.
 """
 from __future__ import annotations
 
@@ -44,12 +46,14 @@ def main():
             d = Deformer(V, F, IRBFParams(proxy_threshold=1, proxy_size=size))
             d.set_handles([Handle(fixed), Handle(moving, T)])
             d.solve(100)
-            exact = d.vertices()
-            d.display_vertices()
-            t = time.perf_counter()
-            for _ in range(10):
+            times = []
+            for _ in range(10):  # as in a frame: the solve, then the display
+                d.solve(10)
+                t = time.perf_counter()
                 shown = d.display_vertices()
-            ms = 1e3 * (time.perf_counter() - t) / 10
+                times.append(time.perf_counter() - t)
+            ms = 1e3 * float(np.median(times))
+            exact = d.vertices()
             err = np.linalg.norm(shown - exact, axis=1) / diag
             target = V[moving] @ R.T + T[:3, 3]
             handle = np.linalg.norm(shown[moving] - target, axis=1).max() / diag

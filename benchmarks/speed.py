@@ -8,7 +8,7 @@ measurement runs in its own process, so that its peak memory (resident set) is i
 
 A frame is what the editor does each time a gizmo moves: ``solve`` at 10 local/global
 iterations (warm-started from the previous frame) plus the display positions of every vertex.
-Above 200k vertices the display goes through 25k proxies (``irbf_core/proxy.py``; its error is
+Above 300k vertices the display goes through 25k proxies (``irbf_core/proxy.py``; its error is
 printed by ``benchmarks/proxy_error.py``). libigl's ARAP is ``igl.arap_precomputation`` /
 ``igl.arap_solve`` with ``max_iter = 1``. Handles: the lowest 3% of the vertices (along the
 longest axis) stay put, the highest 3% move by 1% of the diagonal each frame.
@@ -41,12 +41,13 @@ def moved(V, axis, k):
     return T
 
 
-def bench_irbf(V, F, frames):
-    from irbf_core import Deformer, Handle
+def bench_irbf(V, F, frames, proxy_threshold=None):
+    from irbf_core import Deformer, Handle, IRBFParams
 
     fixed, moving, axis = handle_sets(V)
     t = time.perf_counter()
-    d = Deformer(V, F)
+    params = IRBFParams() if proxy_threshold is None else IRBFParams(proxy_threshold=proxy_threshold)
+    d = Deformer(V, F, params)
     precompute = time.perf_counter() - t
     d.set_handles([Handle(fixed), Handle(moving, moved(V, axis, 0))])
     d.solve(10)  # compiles the kernels, factors
@@ -87,18 +88,19 @@ def bench_arap(V, F, repeats=3):
     return {"precompute": precompute, "iteration": float(np.median(times))}
 
 
-def child(kind, size, frames):
+def child(kind, size, frames, proxy_threshold=None):
     """Run one measurement in this process and print it as JSON (with the peak memory)."""
     V, F = scaled_armadillo(size)
-    result = bench_irbf(V, F, frames) if kind == "irbf" else bench_arap(V, F)
+    result = bench_irbf(V, F, frames, proxy_threshold) if kind == "irbf" else bench_arap(V, F)
     result["vertices"] = int(V.shape[0])
     result["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(json.dumps(result))
 
 
-def measure(kind, size, frames):
-    out = subprocess.run([sys.executable, __file__, "--child", kind, size, "--frames", str(frames)],
-                         capture_output=True, text=True, check=True)
+def measure(kind, size, frames, proxy_threshold=None):
+    extra = [] if proxy_threshold is None else ["--proxy-threshold", str(proxy_threshold)]
+    out = subprocess.run([sys.executable, __file__, "--child", kind, size, "--frames", str(frames)]
+                         + extra, capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -143,11 +145,13 @@ def main():
     ap.add_argument("--frames", type=int, default=30)
     ap.add_argument("--plot", default=None, help="write the plot (PNG) here")
     ap.add_argument("--no-arap", action="store_true", help="IRBF only")
+    ap.add_argument("--proxy-threshold", type=int, default=None,
+                    help="override IRBFParams.proxy_threshold (0: never use proxies)")
     ap.add_argument("--child", nargs=2, metavar=("KIND", "SIZE"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     require_data()
     if args.child:
-        child(args.child[0], args.child[1], args.frames)
+        child(args.child[0], args.child[1], args.frames, args.proxy_threshold)
         return
     header = (f"{'mesh':5s} {'vertices':>9s} {'proxies':>7s} {'pre s':>6s} {'peak MB':>7s} "
               f"{'solve10 ms':>10s} {'eval ms':>7s} {'frame ms':>8s} {'fps':>5s} "
@@ -157,7 +161,7 @@ def main():
     rows = []
     for size in args.sizes.split(","):
         scaled_armadillo(size)  # built once, outside the measured processes
-        irbf = measure("irbf", size, args.frames)
+        irbf = measure("irbf", size, args.frames, args.proxy_threshold)
         row = {**irbf, "frame": irbf["solve"] + irbf["eval"]}
         line = (f"{size:5s} {irbf['vertices']:9d} {irbf['proxies']:7d} {irbf['precompute']:6.1f} "
                 f"{irbf['peak_mb']:7.0f} {1e3 * irbf['solve']:10.2f} {1e3 * irbf['eval']:7.2f} "

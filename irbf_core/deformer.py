@@ -68,7 +68,7 @@ class IRBFParams:
     constraint_mode: str = "auto"
     iterations: int = 10
     seed: int = 0
-    proxy_threshold: int = 200_000
+    proxy_threshold: int = 300_000
     proxy_size: int = 25_000
 
     def check(self):

@@ -167,7 +167,7 @@ def test_awkward_poses_give_finite_results(tmp_path, name):
 
 
 def test_a_mesh_of_two_million_vertices_works(tmp_path):
-    # 2.6M vertices: measured 41 s of precomputation and a 3.95 GB peak on this machine.
+    # 2.6M vertices: measured 21 s of precomputation and a 2.0 GB peak for `irbf pose`.
     m = trimesh.creation.icosphere(subdivisions=9)
     V, F = np.asarray(m.vertices), np.asarray(m.faces)
     assert V.shape[0] >= 2_000_000
