@@ -257,7 +257,8 @@ class Deformer:
             self.centers = a["centers"]
             self.distance = distance_from_arrays(
                 self.params.distance,
-                {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")})
+                {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")},
+                surface=(self.Vn, self.F))
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self._set_basis(a["D_plus"].astype(np.float64), a["D_minus"].astype(np.float64),
                             a["D_vertices"].astype(np.float32, copy=False), plus, minus)

@@ -69,7 +69,7 @@ class InteriorGrid:
                             shell_thickness=float(arrays[prefix + "shell_thickness"]))
 
 
-def winding_number_inside(V, F, Q):
+def winding_number_inside(V, F, Q, threshold=0.5):
     """Whether points are inside a mesh, by generalised winding number.
 
     Parameters
@@ -82,14 +82,15 @@ def winding_number_inside(V, F, Q):
     Returns
     -------
     (q,) bool array
-        ``|w| > 0.5``; the absolute value makes inverted meshes work too.
+        ``|w| > threshold``; the absolute value makes inverted meshes work too. A threshold
+        above 0.5 also rejects points on the surface itself (where ``w`` is 1/2).
     """
     import igl
 
     w = igl.fast_winding_number(np.ascontiguousarray(V, dtype=np.float64),
                                 np.ascontiguousarray(F, dtype=np.int64),
                                 np.ascontiguousarray(Q, dtype=np.float64))
-    return np.abs(w) > 0.5
+    return np.abs(w) > threshold
 
 
 def unsigned_distance(V, F, Q, upper_bound=np.inf):

@@ -79,27 +79,51 @@ def test_gap_between_touching_parts_is_not_bridged(fork, method):
     assert d >= 5.0 * np.linalg.norm(sides[0] - sides[1])
 
 
-def lifted_other_tip(V, F, distance):
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+@pytest.mark.parametrize("resolution", [64, 80])
+def test_no_vertex_of_one_prong_is_bridged_to_the_other(method, resolution):
+    # Vertices on the facing side, its edges and the top took up to 60% of their distances
+    # from the other prong's voxels (a voxel in the gap, or on the face at resolution 80).
+    V, F = tuning_fork(gap=0.02)
+    frame, Vn, grid = unit(V, F, resolution)
+    top_of_left = frame.to_unit(np.array([[-0.135, 0.125, 1.6]]))
+    right = V[:, 0] > 0.005
+    d = make_interior_distance(method, Vn, F, top_of_left, grid=grid)(Vn[right])[:, 0] * frame.scale
+    through_the_body = (1.6 - 0.25) + 0.27 + (V[right, 2] - 0.25)
+    assert np.min(d / through_the_body) >= 0.8
+
+
+def lifted_other_tip(V, F, distance, **params):
     base = np.flatnonzero(V[:, 2] < 0.3)
     left = np.flatnonzero((V[:, 2] > 1.45) & (V[:, 0] < 0))
     right = np.flatnonzero((V[:, 2] > 1.45) & (V[:, 0] > 0))
     lift = 0.3
     T = np.eye(4)
     T[1, 3] = lift
-    d = Deformer(V, F, IRBFParams(distance=distance))
+    d = Deformer(V, F, IRBFParams(distance=distance, **params))
     d.set_handles([Handle(base), Handle(left, T)])
-    d.solve(100)
+    d.solve(200)
     U = d.vertices()
     assert np.abs(U[left] - V[left] - [0, lift, 0]).max() < 0.005
     return np.linalg.norm(U[right] - V[right], axis=1).max() / lift
 
 
-@pytest.mark.parametrize("method", ["fmm", "heat"])
+@pytest.mark.parametrize("method", VOLUME_METHODS)
 def test_interior_distance_mostly_keeps_the_other_prong_still(fork, method):
-    # Measured 9.5% (FMM) and 8.8% (Heat) against 100% with Euclidean distances. The issue's
-    # target is 3%: not met (see docs/distances.md); this guards the order of magnitude.
+    # Measured 9.0% (FMM), 8.9% (Heat), 3.8% (MVC) at the default h = 0.2, against 100% with
+    # Euclidean distances. The target is 3%: not met at the default (docs/distances.md);
+    # this guards the order of magnitude.
     V, F, *_ = fork
     assert lifted_other_tip(V, F, method) <= 0.15
+
+
+@pytest.mark.parametrize("method", VOLUME_METHODS)
+def test_a_narrower_kernel_isolates_the_prongs_further(fork, method):
+    # h = 0.15: measured 2.8% (FMM), 3.1% (Heat), 0.6% (MVC); posed surfaces are rougher
+    # (docs/benchmarks.md), which is why it is not the default. The number swings by about a
+    # point with h (0.14-0.16), hence the bound.
+    V, F, *_ = fork
+    assert lifted_other_tip(V, F, method, h=0.15) <= 0.05
 
 
 def test_euclidean_drags_the_other_prong_along(fork):

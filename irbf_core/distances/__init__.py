@@ -63,8 +63,9 @@ def distance_to_arrays(distance):
     return out
 
 
-def distance_from_arrays(name, arrays):
-    """Rebuild a distance object saved by :func:`distance_to_arrays`."""
+def distance_from_arrays(name, arrays, surface=None):
+    """Rebuild a distance object saved by :func:`distance_to_arrays`; ``surface`` is the
+    ``(V, F)`` it was computed for (unit frame), which sampling near slits needs."""
     from ..volume import InteriorGrid
     from .grid import VoxelDomain
 
@@ -80,7 +81,8 @@ def distance_from_arrays(name, arrays):
         index[tuple(active_ijk.T)] = np.arange(active_ijk.shape[0])
         obj.domain = VoxelDomain(grid=grid, usable=np.asarray(arrays["usable"], dtype=bool),
                                  active=active, index=index, active_ijk=active_ijk,
-                                 nearest_usable=np.asarray(arrays["nearest_usable"], dtype=np.int64))
+                                 nearest_usable=np.asarray(arrays["nearest_usable"], dtype=np.int64),
+                                 surface=surface)
         obj.fields = np.asarray(arrays["fields"])
     if "center_embedding" in arrays:
         obj.center_embedding = np.asarray(arrays["center_embedding"], dtype=np.float64)

@@ -99,6 +99,8 @@ class VoxelDomain:
     active_ijk : (na, 3) int64 array
     nearest_usable : (na,) int64 array
         For each active voxel, the compact index of the nearest usable voxel.
+    surface : (V, F) or None
+        The surface (unit frame), for :meth:`sample` to tell the two sides of a slit apart.
     """
 
     grid: InteriorGrid
@@ -107,6 +109,7 @@ class VoxelDomain:
     index: np.ndarray
     active_ijk: np.ndarray
     nearest_usable: np.ndarray
+    surface: tuple = None
 
     @property
     def n_active(self):
@@ -141,6 +144,14 @@ class VoxelDomain:
     def sample(self, fields, points, chunk=20000, grow=True):
         """Trilinear interpolation of compact fields at points.
 
+        Near a slit a point's cell has voxels of both sides among its corners (the slit is
+        thinner than a voxel, or a voxel sits in it and holds one side's values), and plain
+        interpolation would mix the sides: a vertex on the facing side of one prong would take
+        part of the other prong's distances. The fields are Lipschitz (distances, and
+        embeddings of distances), so corners of one side differ by less than a few voxel
+        spacings; where a cell at the surface has corners that differ by more, only the
+        corners reached from the point by a segment inside the shape are interpolated.
+
         Parameters
         ----------
         fields : (k, na) float array
@@ -157,24 +168,44 @@ class VoxelDomain:
         points = np.asarray(points, dtype=np.float64)
         out = np.empty((points.shape[0], fields.shape[0]))
         shape = np.array(g.shape)
+        corners = np.array([[(c >> 2) & 1, (c >> 1) & 1, c & 1] for c in range(8)])
+        jump = 4.0 * g.spacing  # a detour's gradient is at most 2: 3.5 spacings over a cell
         for s in range(0, points.shape[0], chunk):
             P = points[s:s + chunk]
             u = (P - g.origin) / g.spacing
             base = np.floor(u).astype(np.int64)
             frac = u - base
+            ijk = base[:, None, :] + corners[None]  # (p, 8, 3)
+            w = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)
+            valid = np.all((ijk >= 0) & (ijk < shape), axis=2)
+            idx = np.full(valid.shape, -1, dtype=np.int64)
+            idx[valid] = self.index[tuple(ijk[valid].T)]
+            w = np.where(idx >= 0, w, 0.0)
+            if self.surface is not None:
+                # Cells whose corners are all usable lie on one side: usable voxels on the
+                # two sides of a slit are never neighbours (those are barriers).
+                edge = ~valid
+                edge[valid] = ~self.usable[tuple(ijk[valid].T)]
+                rows = np.flatnonzero(edge.any(axis=1))
+                if rows.size:
+                    spread = np.zeros(rows.size)
+                    sub = idx[rows]
+                    lo = np.full((rows.size, fields.shape[0]), np.inf)
+                    hi = np.full((rows.size, fields.shape[0]), -np.inf)
+                    for c in range(8):
+                        ok = sub[:, c] >= 0
+                        values = fields[:, sub[ok, c]].T
+                        lo[ok] = np.minimum(lo[ok], values)
+                        hi[ok] = np.maximum(hi[ok], values)
+                    spread = np.max(np.where(np.isfinite(hi - lo), hi - lo, 0.0), axis=1)
+                    rows = rows[spread > jump]
+                if rows.size:
+                    w[rows] = self._same_side_weights(P[rows], ijk[rows], w[rows])
             acc = np.zeros((P.shape[0], fields.shape[0]))
-            wsum = np.zeros(P.shape[0])
-            for corner in range(8):
-                bits = np.array([(corner >> 2) & 1, (corner >> 1) & 1, corner & 1])
-                ijk = base + bits
-                w = np.prod(np.where(bits, frac, 1.0 - frac), axis=1)
-                valid = np.all((ijk >= 0) & (ijk < shape), axis=1)
-                idx = np.full(P.shape[0], -1, dtype=np.int64)
-                idx[valid] = self.index[tuple(ijk[valid].T)]
-                ok = idx >= 0
-                w = np.where(ok, w, 0.0)
-                acc[ok] += w[ok, None] * fields[:, idx[ok]].T
-                wsum += w
+            for c in range(8):
+                ok = idx[:, c] >= 0
+                acc[ok] += w[ok, c, None] * fields[:, idx[ok, c]].T
+            wsum = w.sum(axis=1)
             missing = wsum < 1e-9
             out[s:s + chunk] = acc / np.where(missing, 1.0, wsum)[:, None]
             if missing.any():
@@ -182,6 +213,30 @@ class VoxelDomain:
                 dist, nearest = self._active_tree().query(P[missing])
                 out[s:s + chunk][missing] = fields[:, nearest].T + (dist[:, None] if grow else 0.0)
         return out
+
+    def _same_side_weights(self, P, ijk, w, samples=(0.25, 0.5, 0.75)):
+        """Corner weights (p, 8) of points ``P`` (p, 3) with the corners ``ijk`` (p, 8, 3) that
+        a straight segment from the point cannot reach inside the shape set to zero."""
+        V, F = self.surface
+        C = self.grid.voxel_centers(ijk.reshape(-1, 3)).reshape(-1, 8, 3)
+        ts = np.asarray(samples)
+        Q = P[:, None, None, :] + ts[None, None, :, None] * (C - P[:, None, :])[:, :, None, :]
+        # Strictly inside (w > 3/4): a segment lying in the surface, between a vertex and a
+        # voxel centre on the same face, is no path (a grid can put voxels right on a face).
+        inside = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
+            P.shape[0], 8, ts.size)
+        reach = inside.all(axis=2)
+        kept = w * reach
+        # A point on a voxel plane weighs only the corners on that plane; when those are not
+        # on its side, the reachable corners of its cell stand in, nearest first.
+        lost = kept.sum(axis=1) < 1e-9
+        if lost.any():
+            gap = np.linalg.norm(C[lost] - P[lost, None, :], axis=2)
+            kept[lost] = reach[lost] / (gap + 1e-3 * self.grid.spacing)
+        # A point with no corner on its side at all (in a gap, or outside) keeps them all.
+        lost = kept.sum(axis=1) < 1e-9
+        kept[lost] = w[lost]
+        return kept
 
 
 def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
@@ -210,7 +265,8 @@ def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
     nearest = ndimage.distance_transform_edt(~usable, return_distances=False, return_indices=True)
     near_ijk = np.stack([n[active] for n in nearest], axis=1)
     return VoxelDomain(grid=grid, usable=usable, active=active, index=index,
-                       active_ijk=active_ijk, nearest_usable=index[tuple(near_ijk.T)])
+                       active_ijk=active_ijk, nearest_usable=index[tuple(near_ijk.T)],
+                       surface=(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64)))
 
 
 class DetourDistance:
