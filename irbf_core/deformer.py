@@ -204,7 +204,7 @@ class Deformer:
         # in this path and in the cache alike, so a cached open gives the same pose bit for bit.
         self.proxy = None
         if 0 < p.proxy_threshold < self.Vn.shape[0] and p.proxy_size < self.Vn.shape[0]:
-            self.proxy = build_proxy(self.Vn, vertex_normals(self.Vn, self.F), p.proxy_size)
+            self.proxy = build_proxy(self.Vn, vertex_normals(self.Vn, self.F), p.proxy_size, self.F)
         # On a proxy the basis rows come from the distance itself (float64: they are
         # differenced for the Jacobian), so no per-vertex distances are stored.
         n_rows = self.Vn.shape[0] if self.proxy is None else 0

@@ -89,15 +89,16 @@ def select_proxy(V, count):
     return np.sort(ids)
 
 
-def nearest_facing_proxy(V, normals, ids, chunk=200_000):
+def nearest_facing_proxy(V, normals, ids, parts=None, chunk=200_000):
     """For every vertex of ``V`` (n, 3) with unit ``normals`` (n, 3), the nearest proxy among
     ``ids`` on the same side of the surface.
 
     A proxy ``q`` of a vertex ``p`` is on the same side when their normals make less than ~70
     degrees and neither lies in front of the other (``(q - p) . n_p`` and ``(p - q) . n_q`` at
     most 0.3 of their distance): the facing side of a thin gap, or the other face at a sharp
-    edge next to a gap, fails one of the two. When no candidate passes, the one that fails
-    least is taken.
+    edge next to a gap, fails one of the two. A proxy of another connected part (``parts``,
+    a label per vertex) never passes. When no candidate passes, the one that fails least is
+    taken.
 
     Returns ``nearest`` (n,) int32, rows of ``ids``; a proxy is its own nearest.
     """
@@ -119,6 +120,8 @@ def nearest_facing_proxy(V, normals, ids, chunk=200_000):
         cosine = np.einsum("pcj,pj->pc", NQ, N)
         failure = (np.maximum(MIN_NORMAL_COSINE - cosine, 0.0) + np.maximum(ahead_of_p - MAX_AHEAD, 0.0)
                    + np.maximum(ahead_of_q - MAX_AHEAD, 0.0))
+        if parts is not None:
+            failure += 10.0 * (parts[ids[near]] != parts[s:s + chunk, None])
         same_side = failure == 0.0
         first = np.where(same_side.any(axis=1), np.argmax(same_side, axis=1), np.argmin(failure, axis=1))
         nearest[s:s + chunk] = near[np.arange(near.shape[0]), first]
@@ -126,12 +129,36 @@ def nearest_facing_proxy(V, normals, ids, chunk=200_000):
     return nearest
 
 
-def build_proxy(V, normals, count):
-    """:class:`Proxy` of about ``count`` vertices of ``V`` (n, 3) with unit ``normals`` (n, 3)."""
+def build_proxy(V, normals, count, F=None):
+    """:class:`Proxy` of about ``count`` vertices of ``V`` (n, 3) with unit ``normals`` (n, 3).
+
+    With the faces ``F`` every connected part gets at least one proxy of its own and its
+    vertices only use their part's proxies: a small separate piece (a loose button on a
+    scanned coat) would otherwise follow the nearest proxy of another part.
+    """
     ids = select_proxy(V, count)
-    nearest = nearest_facing_proxy(V, normals, ids)
+    parts = None
+    if F is not None:
+        parts = connected_parts(V.shape[0], F)
+        missing = np.setdiff1d(np.arange(parts.max() + 1), parts[ids])
+        if missing.size:
+            first = np.full(parts.max() + 1, -1)
+            first[parts[::-1]] = np.arange(V.shape[0])[::-1]  # lowest vertex id of each part
+            ids = np.union1d(ids, first[missing])
+    nearest = nearest_facing_proxy(V, normals, ids, parts)
     offsets = (V - V[ids[nearest]]).astype(np.float32)
     return Proxy(ids, nearest, offsets)
+
+
+def connected_parts(n, F):
+    """Label (n,) int of the connected part of every vertex through the faces ``F``."""
+    import scipy.sparse
+    import scipy.sparse.csgraph
+
+    F = np.asarray(F, dtype=np.int64)
+    edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    A = scipy.sparse.coo_matrix((np.ones(edges.shape[0]), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return scipy.sparse.csgraph.connected_components(A, directed=False)[1]
 
 
 def jacobian_points(Q, step=JACOBIAN_STEP):

@@ -107,3 +107,23 @@ def test_cached_proxy_gives_the_same_display(tmp_path):
         shown.append(d.display_vertices())
     assert d.cache_hit
     assert np.abs(shown[0] - shown[1]).max() < 1e-6
+
+
+def test_a_small_separate_part_keeps_proxies_of_its_own():
+    big = trimesh.creation.icosphere(subdivisions=5)
+    small = trimesh.creation.icosphere(subdivisions=1, radius=0.02)
+    small.apply_translation([1.3, 0.0, 0.0])  # far smaller than a proxy cell
+    V = np.vstack([big.vertices, small.vertices])
+    F = np.vstack([big.faces, small.faces + len(big.vertices)])
+    proxy = build_proxy(V, vertex_normals(V, F), 100, F)
+    own = np.arange(len(big.vertices), len(V))
+    assert np.all(proxy.ids[proxy.nearest[own]] >= len(big.vertices))
+    low = np.flatnonzero(V[:, 2] < -0.9)
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.3, 0.0]
+    d = Deformer(V, F, IRBFParams(n_centers=60, grid_resolution=40, proxy_threshold=1,
+                                  proxy_size=100))
+    d.set_handles([Handle(low), Handle(own, T)])
+    d.solve(20)
+    diag = np.linalg.norm(np.ptp(V, axis=0))
+    assert np.abs(d.display_vertices()[own] - d.vertices()[own]).max() < 1e-3 * diag
