@@ -170,3 +170,19 @@ def test_a_surface_without_volume_gets_a_shell(method):
     assert np.all(np.isfinite(D))
     far = E > 0.2
     assert np.median(np.abs(D - E)[far] / E[far]) < 0.1
+
+
+def test_heat_keeps_its_directions_where_the_heat_underflows():
+    # A short time step on a fine grid: the heat falls below 1e-300 (and to 0) on the far
+    # prong. The direction field there once came out NaN or 1e134 long (its squared norm
+    # underflowed), and without a wider solve the far prong's distances were 47% short.
+    V, F = tuning_fork(gap=0.02)
+    frame, Vn, grid = unit(V, F, 96)
+    top_of_left = frame.to_unit(np.array([[-0.135, 0.125, 1.5]]))
+    right = V[:, 0] > 0.005
+    heat = make_interior_distance("heat", Vn, F, top_of_left, grid=grid, time_factor=0.04,
+                                  max_voxels=60000)
+    d = heat(Vn[right])[:, 0] * frame.scale
+    through_the_body = (1.5 - 0.25) + 0.27 + (V[right, 2] - 0.25)
+    assert np.all(np.isfinite(d))
+    assert np.min(d / through_the_body) >= 0.8

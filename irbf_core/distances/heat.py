@@ -37,6 +37,10 @@ def _axis_edges(domain):
     return np.concatenate(I), np.concatenate(J), np.concatenate(A), ijk
 
 
+#: Heat values below this fraction of their maximum are too small for a gradient direction.
+UNDERFLOW = 1e-250
+
+
 def _spd_factor(A):
     """LU of a symmetric positive definite sparse matrix with a symmetric fill-reducing order
     (3.5x faster than SuperLU's default on a 32k-voxel grid)."""
@@ -101,16 +105,38 @@ class HeatDistance(DetourDistance):
         u = heat.solve(delta)
         if progress is not None:
             progress(0.4)
-        # Per-voxel gradient by averaging the two axis edges (one-sided at the boundary).
-        du = D @ u  # (E, m)
-        grad = np.zeros((n, 3, m))
-        count = np.zeros((n, 3))
-        for end in (I, J):
-            np.add.at(grad, (end, A), du)
-            np.add.at(count, (end, A), 1.0)
-        grad /= np.maximum(count, 1.0)[:, :, None]
-        norm = np.linalg.norm(grad, axis=1, keepdims=True)
-        X = -grad / np.maximum(norm, 1e-300)
+
+        def directions(u):
+            # Per-voxel gradient by averaging the two axis edges (one-sided at the boundary).
+            du = D @ u  # (E, k)
+            grad = np.zeros((n, 3, u.shape[1]))
+            count = np.zeros((n, 3))
+            for end in (I, J):
+                np.add.at(grad, (end, A), du)
+                np.add.at(count, (end, A), 1.0)
+            grad /= np.maximum(count, 1.0)[:, :, None]
+            # Scale before squaring: far from the source the gradient is ~1e-160, its square
+            # underflows, and dividing by a zero norm gave "unit" vectors of length 1e134.
+            largest = np.abs(grad).max(axis=1, keepdims=True)
+            grad /= np.where(largest > 0, largest, 1.0)
+            norm = np.linalg.norm(grad, axis=1, keepdims=True)
+            return -grad / np.maximum(norm, 1e-300)
+
+        X = directions(u)
+        # The heat decays by about 10x per voxel at this t, so beyond ~250 voxels of path it
+        # underflows and its gradient has no direction (NaN distances on a 128 grid of the
+        # fork). There the direction comes from a solve with a 16x larger t, repeated while
+        # needed: a blunter, but defined, direction field far from the source.
+        weak = u < UNDERFLOW * u.max(axis=0, keepdims=True)
+        scale = 1.0
+        while weak.any() and scale < 16.0 ** 4:
+            scale *= 16.0
+            cols = np.flatnonzero(weak.any(axis=0))
+            u_wide = _spd_factor(sp.identity(n, format="csc") + scale * t * L).solve(delta[:, cols])
+            X_wide = directions(u_wide)
+            for k, j in enumerate(cols):
+                X[weak[:, j], :, j] = X_wide[weak[:, j], :, k]
+            weak[:, cols] &= u_wide < UNDERFLOW * u_wide.max(axis=0, keepdims=True)
         # Divergence as the adjoint of D: edge flux = mean of X along the edge's axis.
         flux = 0.5 * (X[I, A] + X[J, A])  # (E, m)
         div = D.T @ flux                   # = -div X in the sign convention of L = D^T D
