@@ -298,8 +298,9 @@ class Deformer:
         if self.proxy is not None:
             # Rows and Jacobian rows of the proxies, transposed (r, 4 n_p), float32.
             self._basis_T = None
+            rows = normalized_rbf(D_vertices, h, kernel=kernel) @ W
             self._proxy_T = np.ascontiguousarray(
-                proxy_rows(self._exact_rows, points).T.astype(np.float32))
+                proxy_rows(self._exact_rows, points, rows).T.astype(np.float32))
             return
         # float32 halves the per-frame memory traffic; the affine part stays float64 (exact).
         # The display basis, transposed: rows [x, y, z, 1, (phi W)^T] of shape (4 + r, n), float32.
@@ -511,17 +512,14 @@ class Deformer:
         out = np.empty_like(P)
         for s in range(0, P.shape[0], chunk):
             part = P[s:s + chunk]
-            phi = normalized_rbf(self.distance(part), self.params.h,
-                                 kernel=self.params.kernel) @ self.rbf_directions
-            out[s:s + chunk] = evaluate(part, phi, self.X)
+            out[s:s + chunk] = evaluate(part, self._exact_rows(part), self.X)
         return self.frame.from_unit(out)
 
     def point_tracker(self, points):
         """A callable giving the current positions (k, 3) of fixed points (k, 3) of the user's
         frame, with their basis rows computed once (spheres and centres that follow the pose)."""
         P = self.frame.to_unit(np.asarray(points, dtype=np.float64).reshape(-1, 3))
-        phi = normalized_rbf(self.distance(P), self.params.h,
-                             kernel=self.params.kernel) @ self.rbf_directions
+        phi = self._exact_rows(P)
 
         def positions():
             return self.frame.from_unit(evaluate(P, phi, self.X))

@@ -168,11 +168,12 @@ def jacobian_points(Q, step=JACOBIAN_STEP):
     return np.concatenate([Q + s * step * e for s in (1.0, -1.0) for e in np.eye(3)])
 
 
-def proxy_rows(rows_at, Q, step=JACOBIAN_STEP):
+def proxy_rows(rows_at, Q, rows=None, step=JACOBIAN_STEP):
     """Basis rows (4 n_p, r) of the proxies ``Q`` (n_p, 3): their rows, then the rows'
-    derivatives along x, y and z. ``rows_at(P)`` gives float64 rows (len(P), r)."""
+    derivatives along x, y and z. ``rows_at(P)`` gives float64 rows (len(P), r); ``rows``
+    are those of ``Q`` when the caller has them already."""
     n = Q.shape[0]
-    R = rows_at(Q)
+    R = rows_at(Q) if rows is None else rows
     S = rows_at(jacobian_points(Q, step))
     plus, minus = S[:3 * n], S[3 * n:]
     return np.concatenate([R, (plus - minus) / (2.0 * step)])

@@ -188,7 +188,6 @@ class VoxelDomain:
                 edge[valid] = ~self.usable[tuple(ijk[valid].T)]
                 rows = np.flatnonzero(edge.any(axis=1))
                 if rows.size:
-                    spread = np.zeros(rows.size)
                     sub = idx[rows]
                     lo = np.full((rows.size, fields.shape[0]), np.inf)
                     hi = np.full((rows.size, fields.shape[0]), -np.inf)
