@@ -5,7 +5,7 @@ import trimesh
 
 from irbf_core import Deformer, Handle, IRBFParams
 from irbf_core.distances import DISTANCE_METHODS, make_interior_distance
-from irbf_core.distances.grid import UNREACHABLE
+from irbf_core.distances.grid import UNREACHABLE, make_domain, source_voxels, visible_voxels
 from irbf_core.frame import UnitFrame
 from irbf_core.sampling import sample_centers
 from irbf_core.shapes import tuning_fork, u_shape, u_tip_path_length
@@ -43,6 +43,18 @@ def test_convex_solids_match_euclidean(convex, method):
     assert np.mean(np.abs(D - E)[far] / E[far]) <= 0.03
 
 
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+def test_straight_paths_inside_are_exactly_euclidean(convex, method):
+    # Where the segment to a centre stays inside, the grid's own excess (0.1-0.4 voxel for a
+    # front started on a ball) is not kept: in a box every distance is the straight line, in
+    # a ball all but the ones grazing the faceted surface (measured 0.04% mean).
+    Vn, F, grid, C, P = convex
+    D = make_interior_distance(method, Vn, F, C, grid=grid)(P)
+    E = np.linalg.norm(P[:, None] - C[None], axis=2)
+    assert np.mean(np.abs(D - E) < 1e-9) >= 0.9
+    assert np.mean(np.abs(D - E)[E > 0.05] / E[E > 0.05]) <= 0.002
+
+
 @pytest.fixture(scope="module")
 def u():
     V, F = u_shape()
@@ -77,6 +89,29 @@ def test_gap_between_touching_parts_is_not_bridged(fork, method):
     V, F, Vn, grid, sides = fork
     d = make_interior_distance(method, Vn, F, sides[:1], grid=grid)(sides[1:])[0, 0]
     assert d >= 5.0 * np.linalg.norm(sides[0] - sides[1])
+
+
+def test_a_centre_on_a_facing_side_starts_on_its_own_side(fork):
+    # The source ball of a centre on one prong's facing side (radius 1.5 voxels or more) holds
+    # voxels of the other prong too: seeded there, the front joined the prongs at that centre
+    # (0.06 across the gap against 0.38 through the body).
+    V, F, Vn, grid, sides = fork
+    domain = make_domain(grid, Vn, F)
+    y, z = np.meshgrid(np.linspace(0.02, 0.23, 5), np.linspace(0.35, 1.5, 12))
+    face = np.column_stack([np.full(y.size, 0.01), y.ravel(), z.ravel()])
+    gap_face = UnitFrame.of(V).to_unit(np.vstack([face, face * [-1, 1, 1]]))
+    radius, sources = source_voxels(domain, gap_face)
+    usable = grid.voxel_centers(np.argwhere(domain.usable))
+    crossing = 0
+    for c, r, src in zip(gap_face, radius, sources):
+        ball = np.linalg.norm(usable - c, axis=1) < r
+        crossing += np.any(ball & (np.sign(usable[:, 0]) != np.sign(c[0])))
+        assert src.size and np.all(np.sign(usable[src, 0]) == np.sign(c[0]))
+    assert crossing >= 10  # the case arises
+    seen = visible_voxels(domain, gap_face, sources)
+    prongs = UnitFrame.of(V).from_unit(usable)[:, 2] > 0.3  # the base below the gap is shared
+    for c, row in zip(gap_face, seen):
+        assert row.any() and np.all(np.sign(usable[row & prongs, 0]) == np.sign(c[0]))
 
 
 @pytest.mark.parametrize("method", ["fmm", "heat"])

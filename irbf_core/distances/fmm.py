@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .grid import UNREACHABLE, DetourDistance, make_domain, source_ball_radius
+from .grid import UNREACHABLE, DetourDistance, make_domain, source_voxels
 
 
 class FMMDistance(DetourDistance):
@@ -42,26 +42,33 @@ class FMMDistance(DetourDistance):
         P_box = grid.voxel_centers(ijk_box)
         usable_in_box = ~mask.reshape(-1)
         P_usable = P_box[usable_in_box]
-        radius = source_ball_radius(d, self.centers)
+        radius, sources = source_voxels(d, self.centers)
+        box_of_usable = np.flatnonzero(usable_in_box)
         values = np.empty((self.centers.shape[0], P_usable.shape[0]), dtype=np.float32)
         for j, c in enumerate(self.centers):
             euclid = np.linalg.norm(P_box - c, axis=1)
+            source = np.zeros(euclid.shape, dtype=bool)
+            source[box_of_usable[sources[j]]] = True
             for _ in range(4):
-                phi = np.ma.MaskedArray((euclid - radius[j]).reshape(mask.shape), mask)
+                # Negative on the centre's own side of its ball only: voxels of the ball
+                # that it cannot see (across a slit) are reached by the front, not seeded.
+                phi = np.where(source, euclid - radius[j], np.maximum(euclid - radius[j], 0.5 * grid.spacing))
+                phi = np.ma.MaskedArray(phi.reshape(mask.shape), mask)
                 try:
                     front = skfmm.distance(phi, dx=grid.spacing, order=order)
                     break
                 except ValueError:  # the ball holds no usable voxel with a usable neighbour
                     radius[j] *= 2.0
+                    source |= euclid < radius[j]
             else:
                 front = np.ma.MaskedArray(np.zeros(mask.shape), np.ones(mask.shape, bool))
             reached = ~np.ma.getmaskarray(front).reshape(-1)[usable_in_box]
             dist = np.ma.getdata(front).reshape(-1)[usable_in_box] + radius[j]
             e = euclid[usable_in_box]
-            dist = np.where(e < radius[j], e, dist)  # inside the source ball: straight line
+            dist = np.where(source[usable_in_box], e, dist)  # the seeded ball: straight line
             values[j] = np.where(reached, dist, e + UNREACHABLE)
             if progress is not None and (j % 8 == 0 or j == len(self.centers) - 1):
                 progress((j + 1) / len(self.centers))
         # usable voxels in box order equal argwhere(usable) order (both C order).
-        self._set_detour(d, values)
+        self._set_detour(d, values, sources)
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -279,11 +280,24 @@ class DetourDistance:
     0.21 against 0.03 with Euclidean distances).
     """
 
-    def _set_detour(self, domain, values_usable, sigma=1.0):
+    def _set_detour(self, domain, values_usable, sources, sigma=1.0):
+        """Store the detour fields from grid distances (m, nu) on the usable voxels.
+
+        Where the straight segment from a centre to a voxel stays in the usable voxels, the
+        detour is exactly zero (``sources`` from :func:`source_voxels` say where the centre
+        enters the grid). Elsewhere it is the grid's excess over the straight line less
+        the grid's own excess on those visible voxels (its median per centre). A fast marching
+        front from a ball overestimates straight paths by 0.1-0.4 voxel, by direction and
+        sub-voxel offset; kept, that noise changed the basis near a joint enough to let the
+        fork's free prong follow by 10% instead of 2% (docs/distances.md).
+        """
         ijk = np.argwhere(domain.usable)
         P = domain.grid.voxel_centers(ijk)
         E = np.linalg.norm(P[None, :, :] - self.centers[:, None, :], axis=2)
-        detour = np.maximum(np.asarray(values_usable, dtype=np.float64) - E, 0.0)
+        excess = np.asarray(values_usable, dtype=np.float64) - E
+        seen = visible_voxels(domain, self.centers, sources)
+        bias = np.array([np.median(x[s]) if s.any() else 0.0 for x, s in zip(excess, seen)])
+        detour = np.where(seen, 0.0, np.maximum(excess - bias[:, None], 0.0))
         if sigma:
             detour = smooth_on_usable(domain, detour.astype(np.float32), sigma)
         self.domain = domain
@@ -323,11 +337,104 @@ def grid_with_at_most(grid: InteriorGrid, V, F, max_voxels):
     return voxelize_interior(V, F, resolution=max(resolution, 16))
 
 
-def source_ball_radius(domain: VoxelDomain, centers):
-    """Radius (m,) of a small ball around each centre that contains usable voxels: 1.5 voxels,
-    or enough to reach the nearest usable voxel (a centre on a very thin part)."""
+def source_voxels(domain: VoxelDomain, centers, candidates=32, samples=8):
+    """The usable voxels each centre's front or heat starts from: those within a small ball
+    around it (1.5 voxels, or enough to reach its nearest usable voxel) that a straight
+    segment from the centre reaches inside the shape.
+
+    A centre lies on the surface. On the facing side of a slit thinner than the ball, the ball
+    holds usable voxels of the other side too, and a source there joins the two sides at that
+    centre (fork: a centre on one prong's facing side at 0.06 from the other prong, against
+    0.38 through the body). The segment test keeps only the centre's own side.
+
+    Parameters
+    ----------
+    domain : VoxelDomain
+    centers : (m, 3) float64 array
+    candidates : int
+        Nearest usable voxels examined per centre for the ball's radius.
+    samples : int
+        Interior points of each segment tested with the winding number.
+
+    Returns
+    -------
+    radius : (m,) float64 array
+    sources : list of m int64 arrays
+        Indices into ``np.argwhere(domain.usable)`` (compact usable order).
+    """
     from scipy.spatial import cKDTree
 
-    usable_centers = domain.grid.voxel_centers(np.argwhere(domain.usable))
-    dist, _ = cKDTree(usable_centers).query(np.asarray(centers))
-    return np.maximum(1.5 * domain.grid.spacing, dist + 0.5 * domain.grid.spacing)
+    centers = np.asarray(centers, dtype=np.float64)
+    spacing = domain.grid.spacing
+    P = domain.grid.voxel_centers(np.argwhere(domain.usable))
+    tree = cKDTree(P)
+    k = min(candidates, P.shape[0])
+    dist, nearest = tree.query(centers, k=k)
+    dist, nearest = dist.reshape(len(centers), k), nearest.reshape(len(centers), k)
+    seen = _sees(domain, centers, nearest, samples)
+    # Radius from the nearest voxel the centre sees (its nearest of all when it sees none).
+    first = np.where(seen.any(axis=1), np.argmax(seen, axis=1), 0)
+    reach = dist[np.arange(len(centers)), first]
+    radius = np.maximum(1.5 * spacing, reach + 0.5 * spacing)
+    sources = []
+    for j, c in enumerate(centers):
+        ball = np.asarray(tree.query_ball_point(c, radius[j]), dtype=np.int64)
+        if domain.surface is not None and ball.size:
+            keep = _sees(domain, c[None], ball[None], samples)[0]
+            ball = ball[keep] if keep.any() else ball[[np.argmin(np.linalg.norm(P[ball] - c, axis=1))]]
+        sources.append(ball)
+    return radius, sources
+
+
+def _sees(domain, centers, voxel_ids, samples):
+    """(m, k) bool: the segment from centre ``j`` to usable voxel ``voxel_ids[j, i]`` stays
+    inside the shape (winding number above 1/2 at ``samples`` interior points)."""
+    if domain.surface is None or domain.grid.is_shell:
+        return np.ones(voxel_ids.shape, dtype=bool)
+    V, F = domain.surface
+    P = domain.grid.voxel_centers(np.argwhere(domain.usable)[voxel_ids.reshape(-1)]).reshape(
+        voxel_ids.shape + (3,))
+    ts = (np.arange(samples) + 1.0) / (samples + 1.0)
+    Q = centers[:, None, None, :] + ts[None, None, :, None] * (P - centers[:, None, :])[:, :, None, :]
+    inside = winding_number_inside(V, F, Q.reshape(-1, 3)).reshape(voxel_ids.shape + (samples,))
+    return inside.all(axis=2)
+
+
+def visible_voxels(domain: VoxelDomain, centers, sources, step=0.5):
+    """(m, nu) bool: which usable voxels each centre sees.
+
+    A centre lies on the surface, its own voxel possibly outside or a barrier, so the test
+    runs from its nearest source voxel (which it sees, by :func:`source_voxels`): a voxel is
+    seen when the straight segment from it to that voxel stays in usable voxels (sampled every
+    ``step`` voxels). Barriers block it, so nothing is seen across a slit.
+    """
+    ijk = np.argwhere(domain.usable)
+    P = domain.grid.voxel_centers(ijk)
+    centers = np.asarray(centers, dtype=np.float64)
+    entry = np.array([src[np.argmin(np.linalg.norm(P[src] - c, axis=1))] for c, src in zip(centers, sources)])
+    out = np.empty((len(centers), P.shape[0]), dtype=np.bool_)
+    _visible(domain.usable.astype(np.uint8), np.asarray(domain.grid.origin, dtype=np.float64),
+             float(domain.grid.spacing), P[entry], P, float(step), out)
+    return out
+
+
+@numba.njit(cache=True, parallel=True)
+def _visible(usable, origin, spacing, entry, P, step, out):
+    nx, ny, nz = usable.shape
+    for j in numba.prange(entry.shape[0]):
+        cx, cy, cz = entry[j, 0], entry[j, 1], entry[j, 2]
+        for i in range(P.shape[0]):
+            dx, dy, dz = cx - P[i, 0], cy - P[i, 1], cz - P[i, 2]
+            length = np.sqrt(dx * dx + dy * dy + dz * dz)
+            ok = True
+            if length > 0.0:
+                n = int(length / (step * spacing))
+                for s in range(1, n + 1):
+                    t = s * step * spacing / length
+                    a = int(np.floor((P[i, 0] + t * dx - origin[0]) / spacing + 0.5))
+                    b = int(np.floor((P[i, 1] + t * dy - origin[1]) / spacing + 0.5))
+                    c = int(np.floor((P[i, 2] + t * dz - origin[2]) / spacing + 0.5))
+                    if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or usable[a, b, c] == 0:
+                        ok = False
+                        break
+            out[j, i] = ok

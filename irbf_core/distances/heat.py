@@ -13,7 +13,7 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
-from .grid import UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, source_ball_radius
+from .grid import UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, source_voxels
 
 
 def _axis_edges(domain):
@@ -91,15 +91,13 @@ class HeatDistance(DetourDistance):
             progress(0.05)
         t = (time_factor * h) ** 2
         heat = _spd_factor(sp.identity(n, format="csc") + t * L)
-        # Sources: the voxels inside a small ball around each centre, weighted by proximity.
-        radius = source_ball_radius(d, self.centers)
+        # Sources: the voxels of a small ball around each centre that it sees (its own side
+        # of a slit), weighted by proximity.
+        radius, sources = source_voxels(d, self.centers)
         m = self.centers.shape[0]
         delta = np.zeros((n, m))
-        from scipy.spatial import cKDTree
-
-        tree = cKDTree(P)
         for j, c in enumerate(self.centers):
-            near = tree.query_ball_point(c, radius[j])
+            near = sources[j]
             w = np.maximum(radius[j] - np.linalg.norm(P[near] - c, axis=1), 1e-12)
             delta[near, j] = w / w.sum()
         u = heat.solve(delta)
@@ -157,13 +155,13 @@ class HeatDistance(DetourDistance):
         # Shift so each centre's own source region sits at its (small) ball distance.
         values = np.empty((m, n), dtype=np.float32)
         for j, c in enumerate(self.centers):
-            near = tree.query_ball_point(c, radius[j])
+            near = sources[j]
             e = np.linalg.norm(P - c, axis=1)
             shift = np.mean(phi[near, j] - e[near])
             dist = phi[:, j] - shift
             source_piece = label[near[0]]
             values[j] = np.where(label == source_piece, np.maximum(dist, 0.0), e + UNREACHABLE)
-        self._set_detour(d, values)
+        self._set_detour(d, values, sources)
         if progress is not None:
             progress(1.0)
 
