@@ -67,19 +67,21 @@ def slit_barriers(grid: InteriorGrid, V, F, samples=3):
     near[tuple(ijk_inside[dist <= reach].T)] = True
     barrier = np.zeros_like(inside)
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
+    starts, offsets = [], []
     for offset in _HALF_NEIGHBOURS:
-        pair = near & _shift(inside, offset)
-        ijk = np.argwhere(pair)
-        if ijk.size == 0:
-            continue
-        a = grid.voxel_centers(ijk)
-        step = grid.spacing * offset
-        Q = (a[:, None, :] + ts[None, :, None] * step[None, None, :]).reshape(-1, 3)
-        crosses = ~winding_number_inside(V, F, Q).reshape(-1, samples).all(axis=1)
-        if crosses.any():
-            hit = ijk[crosses]
-            barrier[tuple(hit.T)] = True
-            barrier[tuple((hit + offset).T)] = True
+        ijk = np.argwhere(near & _shift(inside, offset))
+        starts.append(ijk)
+        offsets.append(np.broadcast_to(offset, ijk.shape))
+    ijk, offset = np.concatenate(starts), np.concatenate(offsets)
+    if ijk.size == 0:
+        return barrier
+    # One winding-number call for all 13 directions: each call builds its own tree.
+    a = grid.voxel_centers(ijk)
+    Q = (a[:, None, :] + ts[None, :, None] * (grid.spacing * offset)[:, None, :]).reshape(-1, 3)
+    crosses = ~winding_number_inside(V, F, Q).reshape(-1, samples).all(axis=1)
+    hit, step = ijk[crosses], offset[crosses]
+    barrier[tuple(hit.T)] = True
+    barrier[tuple((hit + step).T)] = True
     return barrier
 
 
@@ -310,18 +312,33 @@ class DetourDistance:
 
 
 def smooth_on_usable(domain: VoxelDomain, values, sigma=1.0):
-    """Gaussian smoothing (sigma in voxels) of fields (k, nu) on the usable voxels, normalised
-    by the smoothed mask so only usable voxels contribute (nothing leaks across a barrier:
-    usable voxels on the two sides of a gap are at least three voxels apart)."""
+    """Gaussian smoothing (sigma in voxels, cut at one voxel) of fields (k, nu) on the usable
+    voxels, normalised by the smoothed mask so only usable voxels contribute (nothing leaks
+    across a barrier: usable voxels on the two sides of a gap are at least three voxels apart).
+
+    The kernel reaches the 26 neighbours, so it is one sparse (nu, nu) matrix applied to all
+    fields at once (a filter of the whole grid per field took 0.7 s on the armadillo).
+    """
+    import scipy.sparse as sp
+
     usable = domain.usable
-    ijk = tuple(np.argwhere(usable).T)
-    weight = ndimage.gaussian_filter(usable.astype(np.float32), sigma, mode="constant", truncate=1.0)[ijk]
-    out = np.empty_like(values)
-    field = np.zeros(usable.shape, dtype=np.float32)
-    for k in range(values.shape[0]):
-        field[ijk] = values[k]
-        out[k] = ndimage.gaussian_filter(field, sigma, mode="constant", truncate=1.0)[ijk] / weight
-    return out
+    ijk = np.argwhere(usable)
+    order = np.full(usable.shape, -1, dtype=np.int64)
+    order[tuple(ijk.T)] = np.arange(ijk.shape[0])
+    rows, cols, weights = [], [], []
+    for offset in np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]):
+        nb = ijk + offset
+        inside = np.all((nb >= 0) & (nb < usable.shape), axis=1)
+        j = np.full(ijk.shape[0], -1, dtype=np.int64)
+        j[inside] = order[tuple(nb[inside].T)]
+        keep = j >= 0
+        rows.append(np.flatnonzero(keep))
+        cols.append(j[keep])
+        weights.append(np.full(int(keep.sum()), np.exp(-0.5 * float(offset @ offset) / sigma ** 2)))
+    S = sp.csr_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(ijk.shape[0],) * 2, dtype=np.float64)
+    total = np.asarray(S.sum(axis=1)).ravel()
+    return (S @ np.asarray(values, dtype=np.float64).T / total[:, None]).T.astype(values.dtype)
 
 
 def grid_with_at_most(grid: InteriorGrid, V, F, max_voxels):
@@ -337,7 +354,7 @@ def grid_with_at_most(grid: InteriorGrid, V, F, max_voxels):
     return voxelize_interior(V, F, resolution=max(resolution, 16))
 
 
-def source_voxels(domain: VoxelDomain, centers, candidates=32, samples=8):
+def source_voxels(domain: VoxelDomain, centers, candidates=64, samples=8):
     """The usable voxels each centre's front or heat starts from: those within a small ball
     around it (1.5 voxels, or enough to reach its nearest usable voxel) that a straight
     segment from the centre reaches inside the shape.
@@ -376,20 +393,25 @@ def source_voxels(domain: VoxelDomain, centers, candidates=32, samples=8):
     first = np.where(seen.any(axis=1), np.argmax(seen, axis=1), 0)
     reach = dist[np.arange(len(centers)), first]
     radius = np.maximum(1.5 * spacing, reach + 0.5 * spacing)
+    # The ball is the candidates within the radius, and what the centre sees of them is known
+    # (one winding-number call: each builds its own tree). A ball larger than the candidates
+    # (a centre far from any usable voxel) is tested on its own.
     sources = []
     for j, c in enumerate(centers):
-        ball = np.asarray(tree.query_ball_point(c, radius[j]), dtype=np.int64)
-        if domain.surface is not None and ball.size:
+        if dist[j, -1] >= radius[j] or k == P.shape[0]:
+            within = dist[j] < radius[j]
+            ball, keep = nearest[j, within], seen[j, within]
+        else:
+            ball = np.asarray(tree.query_ball_point(c, radius[j]), dtype=np.int64)
             keep = _sees(domain, c[None], ball[None], samples)[0]
-            ball = ball[keep] if keep.any() else ball[[np.argmin(np.linalg.norm(P[ball] - c, axis=1))]]
-        sources.append(ball)
+        sources.append(ball[keep] if keep.any() else ball[[np.argmin(np.linalg.norm(P[ball] - c, axis=1))]])
     return radius, sources
 
 
 def _sees(domain, centers, voxel_ids, samples):
     """(m, k) bool: the segment from centre ``j`` to usable voxel ``voxel_ids[j, i]`` stays
     inside the shape (winding number above 1/2 at ``samples`` interior points)."""
-    if domain.surface is None or domain.grid.is_shell:
+    if domain.surface is None or domain.grid.is_shell or voxel_ids.size == 0:
         return np.ones(voxel_ids.shape, dtype=bool)
     V, F = domain.surface
     P = domain.grid.voxel_centers(np.argwhere(domain.usable)[voxel_ids.reshape(-1)]).reshape(
