@@ -28,10 +28,32 @@ def load_survey(name):
     return V, F, handles
 
 
-def pose_metrics(V, U, F, handles):
+def surface_arap_energy(V, U, F):
+    """Relative ARAP energy of the surface: sum_i sum_j w_ij |(u_i - u_j) - R_i (v_i - v_j)|^2
+    over cotangent spokes, R_i the best rotation per vertex, divided by sum w |v_i - v_j|^2."""
+    import igl
+    import scipy.sparse as sp
+
+    from irbf_core.rotations import fit_rotations_svd
+
+    L = sp.coo_matrix(igl.cotmatrix(V, F))
+    off = L.row != L.col
+    i, j, w = L.row[off], L.col[off], L.data[off]
+    er, ed = V[i] - V[j], U[i] - U[j]
+    C = np.zeros((V.shape[0], 3, 3))
+    np.add.at(C, i, w[:, None, None] * ed[:, :, None] * er[:, None, :])
+    R = fit_rotations_svd(C)
+    r = ed - np.einsum("kab,kb->ka", R[i], er)
+    return float(np.sum(w * np.einsum("ka,ka->k", r, r)) / np.sum(w * np.einsum("ka,ka->k", er, er)))
+
+
+def pose_metrics(V, U, F, handles, solid=True):
+    """Volume ratio (solids only, else NaN), max constraint error and surface ARAP energy."""
     from irbf_core.metrics import max_constraint_error, volume_ratio
 
-    return {"volume_ratio": volume_ratio(V, U, F), "max_constraint_error": max_constraint_error(V, U, handles)}
+    return {"volume_ratio": volume_ratio(V, U, F) if solid else float("nan"),
+            "max_constraint_error": max_constraint_error(V, U, handles),
+            "surface_arap": surface_arap_energy(V, U, F)}
 
 
 def timed(fn, *args, repeat=1, **kwargs):

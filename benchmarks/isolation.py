@@ -28,7 +28,11 @@ def parse(setting):
     out = {}
     for item in filter(None, setting.split(",")):
         key, value = item.split("=")
-        out[key.strip()] = int(value) if value.strip().isdigit() else float(value)
+        value = value.strip()
+        try:
+            out[key.strip()] = int(value) if value.isdigit() else float(value)
+        except ValueError:
+            out[key.strip()] = value  # a name: structure=octahedron
     return out
 
 

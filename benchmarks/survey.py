@@ -18,26 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _survey import load_survey, require_data
-
-
-def surface_arap_energy(V, U, F):
-    """Relative ARAP energy of the surface: sum_i sum_j w_ij |(u_i - u_j) - R_i (v_i - v_j)|^2
-    over cotangent spokes, R_i the best rotation per vertex, divided by sum w |v_i - v_j|^2."""
-    import igl
-    import scipy.sparse as sp
-
-    from irbf_core.rotations import fit_rotations_svd
-
-    L = sp.coo_matrix(igl.cotmatrix(V, F))
-    off = L.row != L.col
-    i, j, w = L.row[off], L.col[off], L.data[off]
-    er, ed = V[i] - V[j], U[i] - U[j]
-    C = np.zeros((V.shape[0], 3, 3))
-    np.add.at(C, i, w[:, None, None] * ed[:, :, None] * er[:, None, :])
-    R = fit_rotations_svd(C)
-    r = ed - np.einsum("kab,kb->ka", R[i], er)
-    return float(np.sum(w * np.einsum("ka,ka->k", r, r)) / np.sum(w * np.einsum("ka,ka->k", er, er)))
+from _survey import load_survey, require_data, surface_arap_energy
 
 
 def arap_pose(V, F, handles, iterations, start="rest"):

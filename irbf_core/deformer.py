@@ -25,7 +25,7 @@ from .mesh_io import validate_mesh
 from .progress import Progress
 from .proxy import Proxy, build_proxy, display_positions, proxy_rows
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
-from .rigidity import rest_edges, sphere_weights, structure_points
+from .rigidity import edge_rows, rest_edges, sphere_weights, structure_edges, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
 from .solver import (CONSTRAINT_MODES, energy, group_constraint_terms, group_moments,
                      group_targets, solver_precompute, solver_solve)
@@ -45,7 +45,9 @@ class IRBFParams:
     """Every setting of the pipeline; lengths are in the unit frame (bounding-box diagonal 1).
 
     The defaults were chosen by sweeps on the deformation survey (``benchmarks/sweep.py``,
-    numbers in ``docs/parameters.md``). Meshes of more than ``proxy_threshold`` vertices are
+    numbers in ``docs/parameters.md``); ``h`` and ``rim_weight`` (the octahedron's rims, whose
+    bending stiffness the paper's three diameters lack; 0 gives the paper's structure) also by
+    the tuning fork's part isolation (``benchmarks/isolation.py``, docs/distances.md). Meshes of more than ``proxy_threshold`` vertices are
     displayed through about ``proxy_size`` proxies (:mod:`irbf_core.proxy`; both measured by
     ``benchmarks/proxy_error.py``); 0 turns proxies off.
     """
@@ -60,7 +62,8 @@ class IRBFParams:
     min_sphere_radius: float = 0.004
     max_spheres: int = 200
     kernel: str = "gaussian"
-    h: float = 0.2
+    rim_weight: float = 0.25
+    h: float = 0.17
     lam: float = 1e-8
     rank_tol: float = 1e-5
     weight_power: float = 1.0
@@ -85,6 +88,8 @@ class IRBFParams:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise IRBFError(f"{name} must be positive (got {value})")
+        if not (np.isfinite(self.rim_weight) and self.rim_weight >= 0):
+            raise IRBFError(f"rim_weight must be >= 0 (0: the paper's three diameters; got {self.rim_weight})")
         if self.proxy_threshold < 0 or self.proxy_size < 1:
             raise IRBFError(f"proxy_threshold must be >= 0 (0: never) and proxy_size >= 1 "
                             f"(got {self.proxy_threshold}, {self.proxy_size})")
@@ -291,10 +296,16 @@ class Deformer:
             + centered_gram(phi_minus) / phi_minus.shape[0]
         self.rbf_directions = directions_from_gram(gram, self.params.rank_tol)
         W = self.rbf_directions
-        edges = (plus - minus).reshape(-1, 3)
-        self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), (phi_plus - phi_minus) @ W])
-        self._rest_edges = rest_edges(self.spheres.radii)
-        self.weights = sphere_weights(self.spheres.radii, self.params.weight_power)
+        nb, structure = plus.shape[0], self.structure
+        pairs = structure_edges(structure)
+        edges = edge_rows(plus, minus, pairs).reshape(-1, 3)
+        rbf = edge_rows((phi_plus @ W).reshape(nb, 3, -1), (phi_minus @ W).reshape(nb, 3, -1), pairs)
+        self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), rbf.reshape(edges.shape[0], -1)])
+        self._rest_edges = rest_edges(self.spheres.radii, structure)
+        self.weights = sphere_weights(self.spheres.radii, self.params.weight_power, structure,
+                                      self.params.rim_weight)
+        self._edge_targets = np.einsum("bjk,bik->bij", self.sphere_transforms, self._rest_edges) \
+            if hasattr(self, "sphere_transforms") else self._rest_edges.copy()
         if self.proxy is not None:
             # Rows and Jacobian rows of the proxies, transposed (r, 4 n_p), float32.
             self._basis_T = None
@@ -320,6 +331,12 @@ class Deformer:
             out[s:s + chunk] = normalized_rbf(self.distance(P[s:s + chunk]), self.params.h,
                                               kernel=self.params.kernel) @ self.rbf_directions
         return out
+
+    @property
+    def structure(self):
+        """The spheres' rigidity structure (:mod:`irbf_core.rigidity`): the paper's three
+        diameters, or with ``rim_weight > 0`` the octahedron they span."""
+        return "octahedron" if self.params.rim_weight > 0 else "diameters"
 
     @property
     def m(self):
@@ -357,12 +374,15 @@ class Deformer:
         if heavy:
             raise IRBFError(f"changing {', '.join(heavy)} needs a new Deformer (precomputation)")
         new = replace(self.params, **changes).check()
-        if (new.h, new.rank_tol, new.kernel) != (self.params.h, self.params.rank_tol, self.params.kernel):
+        basis_keys = ("h", "rank_tol", "kernel")
+        if (new.rim_weight > 0) != (self.params.rim_weight > 0):
+            basis_keys += ("rim_weight",)  # the edges themselves change
+        if any(getattr(new, k) != getattr(self.params, k) for k in basis_keys):
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self.params = new
             self._set_basis(*self._D_structure, self._D_vertices, plus, minus)
-        if new.weight_power != self.params.weight_power:
-            self.weights = sphere_weights(self.spheres.radii, new.weight_power)
+        elif (new.weight_power, new.rim_weight) != (self.params.weight_power, self.params.rim_weight):
+            self.weights = sphere_weights(self.spheres.radii, new.weight_power, self.structure, new.rim_weight)
         self.params = new
         self._solver = None
 

@@ -1,13 +1,22 @@
-"""The rigidity structure of a sphere: three orthogonal diameters (six end points).
+"""The rigidity structure of a sphere: six points on three orthogonal axes, and edges between them.
 
-The edge of axis i of sphere b runs from ``s_b - r_b u_i`` to ``s_b + r_b u_i``. Because the
-axes are orthonormal, the energy of the three edges equals ``4 r^2 ||M S - J||_F^2`` for a
-locally linear deformation with Jacobian J, whatever the axes' orientation, so the
-coordinate axes serve.
+The points of sphere b are ``s_b ± r_b u_i``. Two structures join them:
+
+- ``"diameters"``: the three diameters (the paper's structure). For a locally linear
+  deformation with Jacobian J their energy is ``4 r^2 ||M S - J||_F^2``, whatever the axes'
+  orientation, so the coordinate axes serve. But all three pass through the centre, so they see
+  the Jacobian there and nothing of how it varies: a bend whose neutral axis runs through the
+  centre stretches none of them. A chain of spheres along a beam then bends almost for free.
+- ``"octahedron"``: the diameters and the twelve edges of the octahedron the points span
+  (``r (±u_i ± u_j)``). The rims lie off the centre and stretch under bending (by ``kappa r^2
+  / 2`` for curvature kappa), so the structure resists it. For a linear map the rims add
+  ``8 r^2 ||M S - J||^2``: still isotropic, and the weights are normalised anyway.
 """
 from __future__ import annotations
 
 import numpy as np
+
+STRUCTURES = ("diameters", "octahedron")
 
 
 def structure_points(centers, radii):
@@ -30,20 +39,58 @@ def structure_points(centers, radii):
     return centers[:, None, :] + offsets, centers[:, None, :] - offsets
 
 
-def rest_edges(radii):
-    """Rest edges ``e_{i,b} = 2 r_b u_i`` as an (nb, 3, 3) array, ``[b, i]`` the i-th edge."""
-    return 2.0 * np.asarray(radii, dtype=np.float64)[:, None, None] * np.eye(3)[None]
+def structure_edges(structure="diameters"):
+    """Edges of the structure as pairs of point indices, (E, 2) int array.
+
+    Points are numbered ``0, 1, 2`` for ``plus[:, i]`` and ``3, 4, 5`` for ``minus[:, i]``; an
+    edge ``(a, b)`` runs from point b to point a. The three diameters come first.
+    """
+    if structure not in STRUCTURES:
+        raise ValueError(f"unknown structure '{structure}' (use one of: {', '.join(STRUCTURES)})")
+    edges = [(i, 3 + i) for i in range(3)]
+    if structure == "octahedron":
+        for i in range(3):
+            for j in range(i + 1, 3):
+                edges += [(i, j), (i, 3 + j), (3 + i, j), (3 + i, 3 + j)]
+    return np.array(edges, dtype=np.int64)
 
 
-def sphere_weights(radii, power=1.0):
-    """Per-edge weights ``w_{i,b}`` (nb, 3), proportional to ``r_b ** power``.
+def edge_rows(rows_plus, rows_minus, edges):
+    """Rows of the edges from rows of the points.
 
-    With ``power = 1`` a sphere's energy (``4 r^2 ||M S - J||^2`` times the weight) grows with
+    Parameters
+    ----------
+    rows_plus, rows_minus : (nb, 3, k) float arrays
+        Any per-point rows (positions, basis rows) of ``plus`` and ``minus``.
+    edges : (E, 2) int array from :func:`structure_edges`
+
+    Returns
+    -------
+    (nb, E, k) array: ``rows[a] - rows[b]`` per edge.
+    """
+    points = np.concatenate([rows_plus, rows_minus], axis=1)  # (nb, 6, k)
+    return points[:, edges[:, 0]] - points[:, edges[:, 1]]
+
+
+def rest_edges(radii, structure="diameters"):
+    """Rest edges (nb, E, 3): ``[b, e]`` the e-th edge of sphere b (diameters ``2 r_b u_i``)."""
+    radii = np.asarray(radii, dtype=np.float64)
+    plus, minus = structure_points(np.zeros((radii.size, 3)), radii)
+    return edge_rows(plus, minus, structure_edges(structure))
+
+
+def sphere_weights(radii, power=1.0, structure="diameters", rim_weight=1.0):
+    """Per-edge weights ``w_{e,b}`` (nb, E), proportional to ``r_b ** power``.
+
+    With ``power = 1`` a sphere's energy (``c r^2 ||M S - J||^2`` times the weight) grows with
     its volume, so the sum approximates the integral of the distortion over the interior.
-    The weights are normalised so that ``sum w |e|^2 = 1``: the ARAP term is then a relative
-    measure, and ``lambda`` and the constraint weight mean the same thing on every shape.
+    The octahedron's rims weigh ``rim_weight`` times its diameters. The weights are normalised
+    so that ``sum w |e|^2 = 1``: the ARAP term is then a relative measure, and ``lambda`` and
+    the constraint weight mean the same thing on every shape.
     """
     radii = np.asarray(radii, dtype=np.float64)
-    w = np.repeat((radii / radii.mean()) ** power, 3).reshape(-1, 3)
-    total = float(np.sum(w * (2.0 * radii[:, None]) ** 2))
-    return w / total
+    n_edges = structure_edges(structure).shape[0]
+    w = np.repeat((radii / radii.mean()) ** power, n_edges).reshape(-1, n_edges)
+    w[:, 3:] *= rim_weight
+    lengths2 = np.sum(rest_edges(radii, structure) ** 2, axis=2)
+    return w / float(np.sum(w * lengths2))

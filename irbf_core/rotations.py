@@ -152,15 +152,16 @@ def _local_step(GY, rest, targets, weights, q, out):
     v = np.empty(4)
     x = np.empty(4)
     energy = 0.0
+    n_edges = GY.shape[1]
     for b in range(nb):
-        for i in range(3):
+        for i in range(n_edges):
             w = weights[b, i]
             for j in range(3):
                 dj = w * (rest[b, i, j] + GY[b, i, j])
                 for k in range(3):
                     C[b, j, k] += dj * targets[b, i, k]
         _horn_one(C, q, R, b, N, v, x)
-        for i in range(3):
+        for i in range(n_edges):
             w = weights[b, i]
             for j in range(3):
                 acc = 0.0
@@ -178,19 +179,19 @@ def local_step(GY, rest, targets, weights, quaternions):
 
     Parameters
     ----------
-    GY : (nb, 3, 3) float array
-        Edge displacements; the deformed edges are ``rest + GY``.
-    rest : (nb, 3, 3) float64 array
+    GY : (nb, E, 3) float array
+        Edge displacements (E edges per sphere); the deformed edges are ``rest + GY``.
+    rest : (nb, E, 3) float64 array
         Rest edges.
-    targets : (nb, 3, 3) float64 array
+    targets : (nb, E, 3) float64 array
         Prescribed edges ``S_b e_ib``.
-    weights : (nb, 3) float64 array
+    weights : (nb, E) float64 array
     quaternions : (nb, 4) float64 array
         Warm start, updated in place to the new rotations.
 
     Returns
     -------
-    rotated : (nb, 3, 3) float64 array
+    rotated : (nb, E, 3) float64 array
         ``M_b targets[b, i] - rest[b, i]`` (right-hand side of the displacement form).
     energy : float
         ``sum w_ib ||M_b targets[b, i] - (rest + GY)[b, i]||^2``.

@@ -34,10 +34,10 @@ class SolverData:
 
     Attributes
     ----------
-    G : (3 nb, K) float64 array
-        Deformed edge ``(b, i)`` is row ``3 b + i`` of ``G @ X``.
-    weights : (nb, 3) float64 array
-    GtW : (K, 3 nb) float64 array
+    G : (E nb, K) float64 array
+        Deformed edge ``(b, i)`` is row ``E b + i`` of ``G @ X`` (E edges per sphere).
+    weights : (nb, E) float64 array
+    GtW : (K, E nb) float64 array
         ``G^T diag(w)``, the right-hand side operator.
     B : (nc, K) float64 array
         Basis rows of the constrained points.
@@ -46,7 +46,7 @@ class SolverData:
     constraint_weight : float
     factor : tuple
         Cholesky factor (soft) or LU factor of the KKT matrix (hard).
-    rest_edges : (nb, 3, 3) float64 array
+    rest_edges : (nb, E, 3) float64 array
         ``G @ X_id``, the undeformed edges.
     rest_points : (nc, 3) float64 array
         ``B @ X_id``, the constrained points at rest.
@@ -83,9 +83,9 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
 
     Parameters
     ----------
-    G : (3 nb, K) float64 array
-        Edge rows of the rigidity structures.
-    weights : (nb, 3) float64 array
+    G : (E nb, K) float64 array
+        Edge rows of the rigidity structures, E per sphere.
+    weights : (nb, E) float64 array
         Edge weights ``w_ib``.
     B : (nc, K) float64 array
         Basis rows of the constrained points (may be empty).
@@ -112,7 +112,11 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     B = np.ascontiguousarray(B, dtype=np.float64).reshape(-1, G.shape[1])
     K = G.shape[1]
     nc = B.shape[0]
-    w = np.ascontiguousarray(weights, dtype=np.float64).reshape(-1)
+    weights = np.asarray(weights, dtype=np.float64)
+    nb, n_edges = weights.shape
+    if G.shape[0] != nb * n_edges:
+        raise IRBFError(f"{G.shape[0]} edge rows for {nb} spheres of {n_edges} edges")
+    w = np.ascontiguousarray(weights).reshape(-1)
     GtW = (G * w[:, None]).T.copy()
     affine = np.zeros(K)
     affine[:AFFINE_ROWS] = 1.0
@@ -140,13 +144,12 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
             factor = scipy.linalg.cho_factor(H, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
             raise IRBFError("the global system is not positive definite; increase lambda") from None
-    nb = w.size // 3
     H_inv = None
     if mode == "soft":
         H_inv = scipy.linalg.cho_solve(factor, np.eye(K), check_finite=False)
-    return SolverData(G=G, weights=w.reshape(-1, 3), GtW=GtW, B=B, mode=mode, lam=float(lam),
+    return SolverData(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, B=B, mode=mode, lam=float(lam),
                       constraint_weight=float(constraint_weight), factor=factor,
-                      rest_edges=G[:, :3].reshape(nb, 3, 3).copy(),
+                      rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
                       rest_points=B[:, :3].copy(),
                       G32=G, GtW32=GtW, BtB=B.T @ B, H_inv=H_inv)
 
@@ -157,11 +160,11 @@ def fit_rotations(deformed, targets, weights):
 
     Parameters
     ----------
-    deformed : (nb, 3, 3) float64 array
+    deformed : (nb, E, 3) float64 array
         ``deformed[b, i]`` is the deformed edge ``e'_ib``.
-    targets : (nb, 3, 3) float64 array
+    targets : (nb, E, 3) float64 array
         ``targets[b, i]`` is the prescribed edge ``S_b e_ib``.
-    weights : (nb, 3) float64 array
+    weights : (nb, E) float64 array
 
     Returns
     -------
@@ -280,7 +283,7 @@ def energy(data, X, targets, Q, R=None):
     ----------
     data : SolverData
     X : (K, 3) float64 array
-    targets : (nb, 3, 3) float64 array
+    targets : (nb, E, 3) float64 array
         Prescribed edges ``S_b e_ib``.
     Q : (nc, 3) float64 array
         Constraint targets.
@@ -290,8 +293,7 @@ def energy(data, X, targets, Q, R=None):
     -------
     float
     """
-    nb = data.weights.shape[0]
-    deformed = (data.G @ X).reshape(nb, 3, 3)
+    deformed = (data.G @ X).reshape(data.weights.shape + (3,))
     if R is None:
         R = fit_rotations(deformed, targets, data.weights)
     residual = np.einsum("bjk,bik->bij", R, targets) - deformed
@@ -303,10 +305,9 @@ def energy(data, X, targets, Q, R=None):
 
 
 def _local(data, targets, soft, Y, quaternions):
-    """Local step at displacement Y: rotated targets (3 nb, 3) for the right-hand side, and the
+    """Local step at displacement Y: rotated targets (E nb, 3) for the right-hand side, and the
     energy of Y with those (optimal) rotations."""
-    nb = data.weights.shape[0]
-    GY = (data.G32 @ Y.astype(np.float32)).reshape(nb, 3, 3)
+    GY = (data.G32 @ Y.astype(np.float32)).reshape(data.weights.shape + (3,))
     rotated, e = local_step(GY, data.rest_edges, targets, data.weights, quaternions)
     a = Y[AFFINE_ROWS:].ravel()
     e += data.lam * float(a @ a) + soft.energy(Y)
@@ -320,7 +321,7 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     Parameters
     ----------
     data : SolverData
-    targets : (nb, 3, 3) float64 array
+    targets : (nb, E, 3) float64 array
         Prescribed edges ``S_b e_ib`` (``S_b = I`` gives plain ARAP).
     Q : (nc, 3) float64 array or ConstraintTerms
         Target positions of the constrained points, rows matching ``data.B``; or, for soft

@@ -441,6 +441,7 @@ class EditorView:
             self._param_slider("max spheres", "max_spheres", int, 20, 1000)
             self._param_slider("max overlap", "max_overlap", float, 0.0, 0.9)
             self._param_slider("h", "h", float, 0.02, 0.5)
+            self._param_slider("rim weight (bending)", "rim_weight", float, 0.0, 1.0)
             self._param_slider("log10 lambda", "lam", float, -12.0, -3.0, log=True)
             self._param_slider("log10 constraint weight", "constraint_weight", float, 1.0, 7.0,
                                log=True)

@@ -559,5 +559,5 @@ class EditorModel:
             self._pending_scales = None
 
 
-_SOLVE_KEYS = ("h", "lam", "kernel", "rank_tol", "weight_power", "constraint_weight",
+_SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "weight_power", "constraint_weight",
                "constraint_mode", "iterations")

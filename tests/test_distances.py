@@ -144,21 +144,12 @@ def lifted_other_tip(V, F, distance, **params):
 
 
 @pytest.mark.parametrize("method", VOLUME_METHODS)
-def test_interior_distance_mostly_keeps_the_other_prong_still(fork, method):
-    # Measured 9.0% (FMM), 8.9% (Heat), 3.8% (MVC) at the default h = 0.2, against 100% with
-    # Euclidean distances. The target is 3%: not met at the default (docs/distances.md);
-    # this guards the order of magnitude.
+def test_interior_distance_keeps_the_other_prong_still(fork, method):
+    # The bound: the free prong's tip follows by <= 3% of the lift. Measured at the
+    # defaults 2.0% (FMM), 1.2% (Heat), 2.0% (MVC), against 100% with Euclidean distances
+    # (benchmarks/isolation.py; docs/distances.md for what it took).
     V, F, *_ = fork
-    assert lifted_other_tip(V, F, method) <= 0.15
-
-
-@pytest.mark.parametrize("method", VOLUME_METHODS)
-def test_a_narrower_kernel_isolates_the_prongs_further(fork, method):
-    # h = 0.15: measured 2.8% (FMM), 3.1% (Heat), 0.6% (MVC); posed surfaces are rougher
-    # (docs/benchmarks.md), which is why it is not the default. The number swings by about a
-    # point with h (0.14-0.16), hence the bound.
-    V, F, *_ = fork
-    assert lifted_other_tip(V, F, method, h=0.15) <= 0.05
+    assert lifted_other_tip(V, F, method) <= 0.03
 
 
 def test_euclidean_drags_the_other_prong_along(fork):
