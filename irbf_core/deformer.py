@@ -299,8 +299,16 @@ class Deformer:
         nb, structure = plus.shape[0], self.structure
         pairs = structure_edges(structure)
         edges = edge_rows(plus, minus, pairs).reshape(-1, 3)
-        rbf = edge_rows((phi_plus @ W).reshape(nb, 3, -1), (phi_minus @ W).reshape(nb, 3, -1), pairs)
+        rbf_plus, rbf_minus = (phi_plus @ W).reshape(nb, 3, -1), (phi_minus @ W).reshape(nb, 3, -1)
+        rbf = edge_rows(rbf_plus, rbf_minus, pairs)
         self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), rbf.reshape(edges.shape[0], -1)])
+        # The six structure points' rows, sphere by sphere (plus then minus): the solver's
+        # iterations read these, 6 rows per sphere, rather than the 15 edge rows of G.
+        ones = np.ones((nb, 3, 1))
+        self._point_rows = np.concatenate([np.concatenate([plus, ones, rbf_plus], axis=2),
+                                           np.concatenate([minus, ones, rbf_minus], axis=2)],
+                                          axis=1).reshape(nb * 6, -1)
+        self._edge_pairs = pairs
         self._rest_edges = rest_edges(self.spheres.radii, structure)
         self.weights = sphere_weights(self.spheres.radii, self.params.weight_power, structure,
                                       self.params.rim_weight)
@@ -442,10 +450,17 @@ class Deformer:
             B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
             p = self.params
             self._solver = solver_precompute(self.G, self.weights, B, p.lam, p.constraint_weight,
-                                             p.constraint_mode)
+                                             p.constraint_mode, **self._iteration_points())
             self._moments = group_moments(self._solver, self._groups)
             self.timings["factor"] = time.perf_counter() - t
         return self._solver
+
+    def _iteration_points(self):
+        """The structure points for the solver's iterations when they are fewer than the edges
+        (the octahedron: 6 points, 15 edges; the diameters' 3 edges are read directly)."""
+        if self._edge_pairs.shape[0] <= 6:
+            return {}
+        return {"points": self._point_rows, "edges": self._edge_pairs}
 
     def _constraint_targets(self):
         """This frame's constraint data for the solver: terms (soft) or positions (hard)."""
