@@ -25,7 +25,7 @@ from .mesh_io import validate_mesh
 from .progress import Progress
 from .proxy import Proxy, build_proxy, display_positions, proxy_rows
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
-from .rigidity import edge_rows, rest_edges, sphere_weights, structure_edges, structure_points
+from .rigidity import bending_rows, edge_rows, octahedron_weights, rest_edges, structure_edges, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
 from .solver import (CONSTRAINT_MODES, energy, group_constraint_terms, group_moments,
                      group_targets, solver_precompute, solver_solve)
@@ -296,24 +296,17 @@ class Deformer:
             + centered_gram(phi_minus) / phi_minus.shape[0]
         self.rbf_directions = directions_from_gram(gram, self.params.rank_tol)
         W = self.rbf_directions
-        nb, structure = plus.shape[0], self.structure
-        pairs = structure_edges(structure)
-        edges = edge_rows(plus, minus, pairs).reshape(-1, 3)
-        rbf_plus, rbf_minus = (phi_plus @ W).reshape(nb, 3, -1), (phi_minus @ W).reshape(nb, 3, -1)
-        rbf = edge_rows(rbf_plus, rbf_minus, pairs)
-        self.G = np.hstack([edges, np.zeros((edges.shape[0], 1)), rbf.reshape(edges.shape[0], -1)])
-        # The six structure points' rows, sphere by sphere (plus then minus): the solver's
-        # iterations read these, 6 rows per sphere, rather than the 15 edge rows of G.
-        ones = np.ones((nb, 3, 1))
-        self._point_rows = np.concatenate([np.concatenate([plus, ones, rbf_plus], axis=2),
-                                           np.concatenate([minus, ones, rbf_minus], axis=2)],
-                                          axis=1).reshape(nb * 6, -1)
-        self._edge_pairs = pairs
-        self._rest_edges = rest_edges(self.spheres.radii, structure)
-        self.weights = sphere_weights(self.spheres.radii, self.params.weight_power, structure,
-                                      self.params.rim_weight)
-        self._edge_targets = np.einsum("bjk,bik->bij", self.sphere_transforms, self._rest_edges) \
-            if hasattr(self, "sphere_transforms") else self._rest_edges.copy()
+        # The three diameters carry the rotations; the octahedron's rims reduce to reweighted
+        # diameters plus a rotation-free bending term on the diameters' midpoints
+        # (irbf_core.rigidity), which the solver folds into its constant matrix.
+        nb = plus.shape[0]
+        pairs = structure_edges("diameters")
+        rows_plus = np.concatenate([plus, np.ones((nb, 3, 1)), (phi_plus @ W).reshape(nb, 3, -1)], axis=2)
+        rows_minus = np.concatenate([minus, np.ones((nb, 3, 1)), (phi_minus @ W).reshape(nb, 3, -1)], axis=2)
+        self.G = edge_rows(rows_plus, rows_minus, pairs).reshape(nb * 3, -1)
+        self._bending_rows = bending_rows(rows_plus, rows_minus).reshape(nb * 3, -1)
+        self._rest_edges = rest_edges(self.spheres.radii)
+        self._set_weights()
         if self.proxy is not None:
             # Rows and Jacobian rows of the proxies, transposed (r, 4 n_p), float32.
             self._basis_T = None
@@ -332,6 +325,11 @@ class Deformer:
             basis_T[AFFINE_ROWS:, c] = (phi_vertices(c) @ W).T
         self._basis_T = basis_T
 
+    def _set_weights(self):
+        p = self.params
+        self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
+        self._bending_weights = bending.reshape(-1)
+
     def _exact_rows(self, P, chunk=_CHUNK):
         """Reduced RBF rows (len(P), r) float64 of unit-frame points ``P``, from the distance."""
         out = np.empty((P.shape[0], self.rbf_directions.shape[1]))
@@ -339,12 +337,6 @@ class Deformer:
             out[s:s + chunk] = normalized_rbf(self.distance(P[s:s + chunk]), self.params.h,
                                               kernel=self.params.kernel) @ self.rbf_directions
         return out
-
-    @property
-    def structure(self):
-        """The spheres' rigidity structure (:mod:`irbf_core.rigidity`): the paper's three
-        diameters, or with ``rim_weight > 0`` the octahedron they span."""
-        return "octahedron" if self.params.rim_weight > 0 else "diameters"
 
     @property
     def m(self):
@@ -382,16 +374,12 @@ class Deformer:
         if heavy:
             raise IRBFError(f"changing {', '.join(heavy)} needs a new Deformer (precomputation)")
         new = replace(self.params, **changes).check()
-        basis_keys = ("h", "rank_tol", "kernel")
-        if (new.rim_weight > 0) != (self.params.rim_weight > 0):
-            basis_keys += ("rim_weight",)  # the edges themselves change
-        if any(getattr(new, k) != getattr(self.params, k) for k in basis_keys):
+        if (new.h, new.rank_tol, new.kernel) != (self.params.h, self.params.rank_tol, self.params.kernel):
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self.params = new
             self._set_basis(*self._D_structure, self._D_vertices, plus, minus)
-        elif (new.weight_power, new.rim_weight) != (self.params.weight_power, self.params.rim_weight):
-            self.weights = sphere_weights(self.spheres.radii, new.weight_power, self.structure, new.rim_weight)
         self.params = new
+        self._set_weights()
         self._solver = None
 
     def set_sphere_transforms(self, S):
@@ -450,17 +438,11 @@ class Deformer:
             B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
             p = self.params
             self._solver = solver_precompute(self.G, self.weights, B, p.lam, p.constraint_weight,
-                                             p.constraint_mode, **self._iteration_points())
+                                             p.constraint_mode, free_rows=self._bending_rows,
+                                             free_weights=self._bending_weights)
             self._moments = group_moments(self._solver, self._groups)
             self.timings["factor"] = time.perf_counter() - t
         return self._solver
-
-    def _iteration_points(self):
-        """The structure points for the solver's iterations when they are fewer than the edges
-        (the octahedron: 6 points, 15 edges; the diameters' 3 edges are read directly)."""
-        if self._edge_pairs.shape[0] <= 6:
-            return {}
-        return {"points": self._point_rows, "edges": self._edge_pairs}
 
     def _constraint_targets(self):
         """This frame's constraint data for the solver: terms (soft) or positions (hard)."""

@@ -11,6 +11,15 @@ The points of sphere b are ``s_b ± r_b u_i``. Two structures join them:
   (``r (±u_i ± u_j)``). The rims lie off the centre and stretch under bending (by ``kappa r^2
   / 2`` for curvature kappa), so the structure resists it. For a linear map the rims add
   ``8 r^2 ||M S - J||^2``: still isotropic, and the weights are normalised anyway.
+
+The octahedron costs no more than the diameters. Write the points as ``m_i ± h_i`` (``m_i``
+the midpoint of diameter i, ``h_i`` half of it). Summed over its four sign combinations, a
+pair (i, j) of rims with weight rho gives ``4 rho (|a_i|^2 + |a_j|^2 + |m_i - m_j|^2)`` with
+``a_i = M S r u_i - h_i``: every term odd in a sign cancels. So the octahedron is the diameters
+with weight ``1 + 2 rho`` plus ``4 rho sum_{i<j} |m_i - m_j|^2``, a bending term without any
+rotation in it (the midpoints coincide at rest; a bend separates them by ``r^2 / 2`` times the
+difference of second derivatives). The solver puts that term in its constant matrix
+(:func:`bending_rows`, :func:`octahedron_weights`), exactly equal for every deformation.
 """
 from __future__ import annotations
 
@@ -94,3 +103,38 @@ def sphere_weights(radii, power=1.0, structure="diameters", rim_weight=1.0):
     w[:, 3:] *= rim_weight
     lengths2 = np.sum(rest_edges(radii, structure) ** 2, axis=2)
     return w / float(np.sum(w * lengths2))
+
+
+#: The pairs of diameters whose midpoints the bending term compares.
+MIDPOINT_PAIRS = np.array([(0, 1), (0, 2), (1, 2)])
+
+
+def bending_rows(rows_plus, rows_minus):
+    """Rows of the differences of the diameters' midpoints, ``m_i - m_j``.
+
+    Parameters
+    ----------
+    rows_plus, rows_minus : (nb, 3, k) float arrays
+        Per-point rows of ``plus`` and ``minus`` (:func:`structure_points`).
+
+    Returns
+    -------
+    (nb, 3, k) array: for each pair of :data:`MIDPOINT_PAIRS`.
+    """
+    mid = 0.5 * (np.asarray(rows_plus) + np.asarray(rows_minus))
+    return mid[:, MIDPOINT_PAIRS[:, 0]] - mid[:, MIDPOINT_PAIRS[:, 1]]
+
+
+def octahedron_weights(radii, power=1.0, rim_weight=0.25):
+    """The octahedron's energy as weighted diameters plus a bending term (module doc).
+
+    Returns
+    -------
+    diameter_weights : (nb, 3) float64 array
+        ``(1 + 2 rho) w_b``, with ``w_b`` the diameters' weight of :func:`sphere_weights` for
+        the whole octahedron.
+    bending_weights : (nb, 3) float64 array
+        ``4 rho w_b`` per midpoint pair.
+    """
+    w = sphere_weights(radii, power, "octahedron", rim_weight)[:, :3]
+    return (1.0 + 2.0 * rim_weight) * w, 4.0 * rim_weight * w

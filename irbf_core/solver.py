@@ -3,6 +3,7 @@
 Energy in the unknowns X (K x 3) and rotations M_b::
 
     E = sum_b sum_i w_ib || M_b S_b e_ib - (G X)_ib ||^2  +  lambda sum_j ||a_j||^2
+        (+ sum_l v_l || (D X)_l ||^2  for a rotation-free term, e.g. bending)
         (+ c / n_c * sum_k || B_k X - q_k ||^2  for soft constraints)
 
 subject, for hard constraints, to ``B X = Q``. The local step fits every M_b at once (batched
@@ -50,15 +51,10 @@ class SolverData:
         ``G @ X_id``, the undeformed edges.
     rest_points : (nc, 3) float64 array
         ``B @ X_id``, the constrained points at rest.
-    P, P_T : (n_pts nb, K) float64 array and its transpose
-        Rows of the structure points, for the per-iteration products (``G`` itself when no
-        points are given). float32 here left the session round trip of the editor 3.6e-3 of
-        the diagonal apart (the solver converges less far), so they stay float64. A sphere's edges are differences of its few points, so
-        ``G X`` and ``G^T r`` go through the points: 6 rows per sphere instead of 15 edges.
-    incidence : (E, n_pts) float64 array or None
-        ``+1`` at an edge's first point, ``-1`` at its second (``None``: rows are edges).
-    edges : (E, 2) int array or None
-        The point pairs of the edges.
+    G32, GtW32 : copies of ``G`` and ``GtW`` for the per-iteration products (float64: float32
+        slowed convergence enough to be seen, see :func:`solver_precompute`).
+    Q_free : (K, K) float64 array or None
+        ``D^T diag(v) D`` of the rotation-free term (its rows vanish at the identity).
     BtB : (K, K) float64 array
         ``B^T B``, for the soft constraint energy.
     H_inv : (K, K) float64 array or None
@@ -76,12 +72,11 @@ class SolverData:
     factor: tuple
     rest_edges: np.ndarray
     rest_points: np.ndarray
-    P: np.ndarray
-    P_T: np.ndarray
-    incidence: np.ndarray
-    edges: np.ndarray
+    G32: np.ndarray
+    GtW32: np.ndarray
     BtB: np.ndarray
     H_inv: np.ndarray = None
+    Q_free: np.ndarray = None
 
     @property
     def K(self):
@@ -89,7 +84,7 @@ class SolverData:
 
 
 def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", max_hard=None,
-                      points=None, edges=None):
+                      free_rows=None, free_weights=None):
     """Build and factor the global step.
 
     Parameters
@@ -109,10 +104,12 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
         points than unknowns per coordinate); ``auto`` uses hard when ``nc <= max_hard``.
     max_hard : int or None
         Largest constraint count for which ``auto`` picks hard; default ``(K - 4) // 4``.
-    points : (n_pts nb, K) float array or None
-        Rows of the structure points, sphere by sphere, with ``G`` their differences along
-        ``edges`` ((E, 2) point indices within a sphere, edge = first - second). Given, the
-        iterations read these instead of ``G``.
+    free_rows : (nl, K) float64 array or None
+        Rows D of a term ``sum_l v_l ||(D X)_l||^2`` with no rotation in it, zero at the
+        identity map (the spheres' bending term, :func:`irbf_core.rigidity.bending_rows`). It
+        only adds to the constant matrix: nothing per iteration.
+    free_weights : (nl,) float64 array or None
+        Its weights v.
 
     Returns
     -------
@@ -136,6 +133,11 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     affine = np.zeros(K)
     affine[:AFFINE_ROWS] = 1.0
     H = GtW @ G
+    Q_free = None
+    if free_rows is not None and len(free_rows):
+        D = np.asarray(free_rows, dtype=np.float64).reshape(-1, K)
+        Q_free = (D * np.asarray(free_weights, dtype=np.float64).reshape(-1)[:, None]).T @ D
+        H += Q_free
     H[np.diag_indices(K)] += lam * (1.0 - affine) + AFFINE_GAUGE * affine
     if max_hard is None:
         max_hard = max((K - AFFINE_ROWS) // 4, 1)
@@ -166,38 +168,7 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
                       constraint_weight=float(constraint_weight), factor=factor,
                       rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
                       rest_points=B[:, :3].copy(),
-                      BtB=B.T @ B, H_inv=H_inv, **_iteration_rows(G, nb, n_edges, points, edges))
-
-
-def _iteration_rows(G, nb, n_edges, points, edges):
-    if points is None:
-        P = np.asarray(G, dtype=np.float64)
-        return {"P": P, "P_T": np.ascontiguousarray(P.T), "incidence": None, "edges": None}
-    edges = np.asarray(edges, dtype=np.int64).reshape(n_edges, 2)
-    n_pts = np.asarray(points).shape[0] // nb
-    incidence = np.zeros((n_edges, n_pts))
-    incidence[np.arange(n_edges), edges[:, 0]] += 1.0
-    incidence[np.arange(n_edges), edges[:, 1]] -= 1.0
-    P = np.ascontiguousarray(points, dtype=np.float64)
-    return {"P": P, "P_T": np.ascontiguousarray(P.T), "incidence": incidence, "edges": edges}
-
-
-def _edge_products(data, Y):
-    """``G Y`` (nb, E, 3) through the structure points."""
-    PY = data.P @ Y
-    nb = data.weights.shape[0]
-    if data.incidence is None:
-        return PY.reshape(nb, -1, 3)
-    P = PY.reshape(nb, -1, 3)
-    return P[:, data.edges[:, 0]] - P[:, data.edges[:, 1]]
-
-
-def _weighted_transpose(data, R):
-    """``G^T diag(w) R`` (K, 3) for edge values R (nb, E, 3), through the structure points."""
-    WR = data.weights[..., None] * R.reshape(data.weights.shape + (3,))
-    if data.incidence is not None:
-        WR = np.matmul(data.incidence.T, WR)  # (nb, n_pts, 3): each point's incident edges
-    return data.P_T @ WR.reshape(-1, 3)
+                      G32=G, GtW32=GtW, BtB=B.T @ B, H_inv=H_inv, Q_free=Q_free)
 
 
 def fit_rotations(deformed, targets, weights):
@@ -344,19 +315,27 @@ def energy(data, X, targets, Q, R=None):
         R = fit_rotations(deformed, targets, data.weights)
     residual = np.einsum("bjk,bik->bij", R, targets) - deformed
     e = float(np.sum(data.weights[..., None] * residual ** 2))
-    e += data.lam * float(np.sum(X[AFFINE_ROWS:] ** 2))
+    e += data.lam * float(np.sum(X[AFFINE_ROWS:] ** 2)) + _free_energy(data, X)
     if data.mode == "soft" and data.B.shape[0]:
         e += data.constraint_weight / data.B.shape[0] * float(np.sum((data.B @ X - Q) ** 2))
     return e
 
 
+def _free_energy(data, Y):
+    """The rotation-free term at X or at the displacement Y (equal: its rows vanish at the
+    identity, which differs from X by the affine rows only)."""
+    if data.Q_free is None:
+        return 0.0
+    return float(np.sum(Y * (data.Q_free @ Y)))
+
+
 def _local(data, targets, soft, Y, quaternions):
     """Local step at displacement Y: rotated targets (E nb, 3) for the right-hand side, and the
     energy of Y with those (optimal) rotations."""
-    GY = _edge_products(data, Y)
+    GY = (data.G32 @ Y.astype(np.float32)).reshape(data.weights.shape + (3,))
     rotated, e = local_step(GY, data.rest_edges, targets, data.weights, quaternions)
     a = Y[AFFINE_ROWS:].ravel()
-    e += data.lam * float(a @ a) + soft.energy(Y)
+    e += data.lam * float(a @ a) + soft.energy(Y) + _free_energy(data, Y)
     return rotated.reshape(-1, 3), e
 
 
@@ -406,19 +385,19 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         quaternions = identity_quaternions(nb)
     soft = _SoftTerm(data, Q)
     rhs0 = soft.rhs(data.K)
-    # Displacement form X = X_id + Y: the rest edges G X_id are kept exactly, and the
-    # iterations only multiply displacements.
+    # Displacement form X = X_id + Y: the rest edges G X_id are exact in float64, so the
+    # float32 products cost no accuracy at the rest pose and little anywhere else.
     Y = np.array(X0, dtype=np.float64, copy=True)
     Y[:3, :3] -= np.eye(3)
     if seed_rotations and iterations > 0:
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
-        Y = _global_step(data, _weighted_transpose(data, seeded) + rhs0, Q)
+        Y = _global_step(data, data.GtW32 @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
     rotated, e = _local(data, targets, soft, Y, quaternions)
     dF, dG = [], []  # the last ``anderson`` differences of f = g(Y) - Y and of g(Y)
     f_prev = g_prev = None
     for _ in range(int(iterations)):
-        g = _global_step(data, _weighted_transpose(data, rotated) + rhs0, Q).reshape(-1)
+        g = _global_step(data, data.GtW32 @ rotated.astype(np.float32) + rhs0, Q).reshape(-1)
         f = g - Y.reshape(-1)
         if f_prev is not None and anderson:
             dF.append(f - f_prev)

@@ -58,3 +58,36 @@ def test_only_the_octahedron_sees_a_bend_through_its_centre():
 
     assert structure_energy("diameters", bend) < 1e-12
     assert structure_energy("octahedron", bend) > 1e-6
+
+
+def test_octahedron_equals_weighted_diameters_plus_bending():
+    # The solver never builds the 15 edges: for any deformation, any rotation and any
+    # prescribed transform, the octahedron's energy is the diameters' at weight 1 + 2 rho plus
+    # 4 rho sum |m_i - m_j|^2 over the diameters' midpoints (irbf_core/rigidity.py).
+    from irbf_core.rigidity import bending_rows, octahedron_weights
+
+    rng = np.random.default_rng(3)
+    radii = np.array([0.1, 0.25])
+    plus, minus = structure_points(rng.normal(size=(2, 3)), radii)
+
+    def deform(P):
+        return P + 0.1 * np.sin(3 * P[..., [1, 2, 0]]) + 0.05 * P ** 2
+
+    moved_plus, moved_minus = deform(plus), deform(minus)
+    S = np.eye(3) + 0.1 * rng.normal(size=(2, 3, 3))
+    M = fit_rotations_svd(rng.normal(size=(2, 3, 3)))
+    rho, power = 0.25, 1.0
+
+    def energy(structure, weights):
+        pairs = structure_edges(structure)
+        rest = edge_rows(*structure_points(np.zeros((2, 3)), radii), pairs)
+        moved = edge_rows(moved_plus, moved_minus, pairs)
+        target = np.einsum("bjk,bek->bej", np.einsum("bij,bjk->bik", M, S), rest)
+        return float(np.sum(weights * np.sum((target - moved) ** 2, axis=2)))
+
+    full = energy("octahedron", sphere_weights(radii, power, "octahedron", rho))
+    w_diam, w_bend = octahedron_weights(radii, power, rho)
+    bend = bending_rows(moved_plus, moved_minus)
+    split = energy("diameters", w_diam) + float(np.sum(w_bend * np.sum(bend ** 2, axis=2)))
+    assert full > 0 and np.isclose(full, split, rtol=1e-12)
+    assert np.allclose(bending_rows(plus, minus), 0.0)  # nothing at rest
