@@ -173,6 +173,7 @@ class VoxelDomain:
         shape = np.array(g.shape)
         corners = np.array([[(c >> 2) & 1, (c >> 1) & 1, c & 1] for c in range(8)])
         jump = 4.0 * g.spacing  # a detour's gradient is at most 2: 3.5 spacings over a cell
+        fields_T = np.ascontiguousarray(fields.T)  # (na, k): a corner's values are contiguous
         for s in range(0, points.shape[0], chunk):
             P = points[s:s + chunk]
             u = (P - g.origin) / g.spacing
@@ -204,9 +205,7 @@ class VoxelDomain:
                 if rows.size:
                     w[rows] = self._same_side_weights(P[rows], ijk[rows], w[rows])
             acc = np.zeros((P.shape[0], fields.shape[0]))
-            for c in range(8):
-                ok = idx[:, c] >= 0
-                acc[ok] += w[ok, c, None] * fields[:, idx[ok, c]].T
+            _accumulate_corners(fields_T, idx, w, acc)
             wsum = w.sum(axis=1)
             missing = wsum < 1e-9
             out[s:s + chunk] = acc / np.where(missing, 1.0, wsum)[:, None]
@@ -460,3 +459,16 @@ def _visible(usable, origin, spacing, entry, P, step, out):
                         ok = False
                         break
             out[j, i] = ok
+
+
+@numba.njit(cache=True, parallel=True)
+def _accumulate_corners(fields_T, idx, w, out):
+    """``out[p] += sum_c w[p, c] fields_T[idx[p, c]]`` over the corners with ``idx >= 0``."""
+    k = fields_T.shape[1]
+    for p in numba.prange(idx.shape[0]):
+        for c in range(idx.shape[1]):
+            i = idx[p, c]
+            if i >= 0:
+                wc = w[p, c]
+                for j in range(k):
+                    out[p, j] += wc * fields_T[i, j]
