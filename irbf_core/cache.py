@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 #: Bump when the cached arrays change meaning; old entries then stop matching.
-CACHE_VERSION = 2
+CACHE_VERSION = 3  # 3: grid distances seeded on the own side, exact straight paths
 
 
 def cache_dir():
