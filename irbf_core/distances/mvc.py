@@ -65,7 +65,8 @@ def mean_value_coordinates(P, V, F, chunk=128):
         with np.errstate(divide="ignore", invalid="ignore"):
             c = (2.0 * np.sin(h)[..., None] * np.sin(h[..., None] - theta)
                  / (sin_t[:, :, nxt] * sin_t[:, :, prv])) - 1.0
-            sign = np.sign(np.linalg.det(u))[..., None]
+            # det(u) as the triple product u0 . (u1 x u2): LAPACK per 3x3 took 2.5 s here.
+            sign = np.sign(np.einsum("cfk,cfk->cf", u[:, :, 0], np.cross(u[:, :, 1], u[:, :, 2])))[..., None]
             s_ = sign * np.sqrt(np.maximum(1.0 - c * c, 0.0))
             w = ((theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt])
                  / (d * sin_t[:, :, nxt] * s_[:, :, prv]))
