@@ -203,8 +203,10 @@ class Deformer:
         self.distance = make_interior_distance(p.distance, self.Vn, self.F, self.centers,
                                                grid=self.grid, progress=progress.sub("distances"))
         plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
-        D_plus = self.distance(plus.reshape(-1, 3))
-        D_minus = self.distance(minus.reshape(-1, 3))
+        # One evaluation for both ends of every diameter (and below, for the vertices in chunks):
+        # a grid method's sampling near slits builds a winding-number tree per call.
+        D_ends = self.distance(np.vstack([plus.reshape(-1, 3), minus.reshape(-1, 3)]))
+        D_plus, D_minus = D_ends[:plus.shape[0] * 3], D_ends[plus.shape[0] * 3:]
         # Distances are kept at float32 precision (1e-7 relative, far below any grid's error)
         # in this path and in the cache alike, so a cached open gives the same pose bit for bit.
         self.proxy = None
