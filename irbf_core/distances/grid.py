@@ -65,11 +65,24 @@ def slit_barriers(grid: InteriorGrid, V, F, samples=3):
     dist = unsigned_distance(V, F, grid.voxel_centers(ijk_inside), upper_bound=2.0 * reach)
     near = np.zeros_like(inside)
     near[tuple(ijk_inside[dist <= reach].T)] = True
+    # On a closed surface a segment that leaves the shape meets the surface at some point p,
+    # so the distances of its two ends to the surface add up to at most its length: only such
+    # pairs are tested (distances capped at 2 reach only keep more pairs, never fewer). An open
+    # surface's winding number also drops near its holes, away from any triangle: test all.
+    from ..metrics import boundary_edge_count
+
+    closed = boundary_edge_count(F) == 0
+    to_surface = np.full(inside.shape, np.inf)
+    to_surface[tuple(ijk_inside.T)] = dist
     barrier = np.zeros_like(inside)
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
     starts, offsets = [], []
     for offset in _HALF_NEIGHBOURS:
-        ijk = np.argwhere(near & _shift(inside, offset))
+        pair = near & _shift(inside, offset)
+        if closed:
+            length = grid.spacing * np.linalg.norm(offset)
+            pair &= to_surface + _shift(to_surface, offset, np.inf) <= length * (1 + 1e-9)
+        ijk = np.argwhere(pair)
         starts.append(ijk)
         offsets.append(np.broadcast_to(offset, ijk.shape))
     ijk, offset = np.concatenate(starts), np.concatenate(offsets)

@@ -125,7 +125,10 @@ class HeatDistance(DetourDistance):
         # underflows and its gradient has no direction (NaN distances on a 128 grid of the
         # fork). There the direction comes from a solve with a 16x larger t, repeated while
         # needed: a blunter, but defined, direction field far from the source.
-        weak = u < UNDERFLOW * u.max(axis=0, keepdims=True)
+        # Only voxels the centre's heat can reach: another connected piece never warms up.
+        pieces, label = csgraph.connected_components(L, directed=False)
+        source_label = np.array([label[src[0]] for src in sources])
+        weak = (u < UNDERFLOW * u.max(axis=0, keepdims=True)) & (label[:, None] == source_label[None, :])
         scale = 1.0
         while weak.any() and scale < 16.0 ** 4:
             scale *= 16.0
@@ -142,7 +145,6 @@ class HeatDistance(DetourDistance):
             progress(0.6)
         # L phi = D^T flux (L = D^T D is minus the Laplacian, D^T minus the divergence). L is
         # singular on each connected piece (constants): pin one voxel per piece, symmetrically.
-        pieces, label = csgraph.connected_components(L, directed=False)
         _, pin = np.unique(label, return_index=True)
         keep = np.ones(n)
         keep[pin] = 0.0
