@@ -178,3 +178,16 @@ def test_a_broken_frame_does_not_lose_the_session(fork_file, tmp_path, monkeypat
     with pytest.raises(ZeroDivisionError):
         m.step()  # the view catches this; the document is intact and still saved
     assert m.autosave(force=True) is not None and len(m.handles) == 2
+
+
+def test_rim_weight_is_a_solve_setting_with_undo(model):
+    # The slider's parameter: no recomputation, the handles still met, undo restores it.
+    k = pose(model)
+    tip = model.handles[k].vertices
+    target = model.posed[tip].copy()
+    model.set_param("rim_weight", 1.0)
+    model.settle()
+    assert model.deformer.params.rim_weight == 1.0
+    assert np.allclose(model.posed[tip], target, atol=0.01)
+    model.undo()
+    assert model.params.rim_weight == 0.25 and model.deformer.params.rim_weight == 0.25
