@@ -51,8 +51,9 @@ class SolverData:
         ``G @ X_id``, the undeformed edges.
     rest_points : (nc, 3) float64 array
         ``B @ X_id``, the constrained points at rest.
-    G32, GtW32 : copies of ``G`` and ``GtW`` for the per-iteration products (float64: float32
-        slowed convergence enough to be seen, see :func:`solver_precompute`).
+    G32, GtW32 : ``G`` and ``GtW`` as used by the per-iteration products. Despite the names
+        they stay float64: float32 products left the editor's session round trip (a cold
+        re-solve against a warm one) 3.6e-3 of the diagonal apart.
     Q_free : (K, K) float64 array or None
         ``D^T diag(v) D`` of the rotation-free term (its rows vanish at the identity).
     BtB : (K, K) float64 array
