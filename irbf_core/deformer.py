@@ -25,7 +25,7 @@ from .mesh_io import validate_mesh
 from .progress import Progress
 from .proxy import Proxy, build_proxy, display_positions, proxy_rows
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
-from .rigidity import bending_rows, edge_rows, octahedron_weights, rest_edges, structure_edges, structure_points
+from .rigidity import bending_rows, octahedron_weights, rest_edges, structure_points
 from .sampling import SAMPLING_METHODS, sample_centers
 from .solver import (CONSTRAINT_MODES, energy, group_constraint_terms, group_moments,
                      group_targets, solver_precompute, solver_solve)
@@ -302,10 +302,9 @@ class Deformer:
         # diameters plus a rotation-free bending term on the diameters' midpoints
         # (irbf_core.rigidity), which the solver folds into its constant matrix.
         nb = plus.shape[0]
-        pairs = structure_edges("diameters")
         rows_plus = np.concatenate([plus, np.ones((nb, 3, 1)), (phi_plus @ W).reshape(nb, 3, -1)], axis=2)
         rows_minus = np.concatenate([minus, np.ones((nb, 3, 1)), (phi_minus @ W).reshape(nb, 3, -1)], axis=2)
-        self.G = edge_rows(rows_plus, rows_minus, pairs).reshape(nb * 3, -1)
+        self.G = (rows_plus - rows_minus).reshape(nb * 3, -1)
         self._bending_rows = bending_rows(rows_plus, rows_minus).reshape(nb * 3, -1)
         self._rest_edges = rest_edges(self.spheres.radii)
         self._set_weights()
@@ -379,9 +378,10 @@ class Deformer:
         if (new.h, new.rank_tol, new.kernel) != (self.params.h, self.params.rank_tol, self.params.kernel):
             plus, minus = structure_points(self.spheres.centers, self.spheres.radii)
             self.params = new
-            self._set_basis(*self._D_structure, self._D_vertices, plus, minus)
-        self.params = new
-        self._set_weights()
+            self._set_basis(*self._D_structure, self._D_vertices, plus, minus)  # sets the weights
+        else:
+            self.params = new
+            self._set_weights()
         self._solver = None
 
     def set_sphere_transforms(self, S):

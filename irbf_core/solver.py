@@ -51,9 +51,6 @@ class SolverData:
         ``G @ X_id``, the undeformed edges.
     rest_points : (nc, 3) float64 array
         ``B @ X_id``, the constrained points at rest.
-    G32, GtW32 : ``G`` and ``GtW`` as used by the per-iteration products. Despite the names
-        they stay float64: float32 products left the editor's session round trip (a cold
-        re-solve against a warm one) 3.6e-3 of the diagonal apart.
     Q_free : (K, K) float64 array or None
         ``D^T diag(v) D`` of the rotation-free term (its rows vanish at the identity).
     BtB : (K, K) float64 array
@@ -73,8 +70,6 @@ class SolverData:
     factor: tuple
     rest_edges: np.ndarray
     rest_points: np.ndarray
-    G32: np.ndarray
-    GtW32: np.ndarray
     BtB: np.ndarray
     H_inv: np.ndarray = None
     Q_free: np.ndarray = None
@@ -169,7 +164,7 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
                       constraint_weight=float(constraint_weight), factor=factor,
                       rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
                       rest_points=B[:, :3].copy(),
-                      G32=G, GtW32=GtW, BtB=B.T @ B, H_inv=H_inv, Q_free=Q_free)
+                      BtB=B.T @ B, H_inv=H_inv, Q_free=Q_free)
 
 
 def fit_rotations(deformed, targets, weights):
@@ -333,7 +328,7 @@ def _free_energy(data, Y):
 def _local(data, targets, soft, Y, quaternions):
     """Local step at displacement Y: rotated targets (E nb, 3) for the right-hand side, and the
     energy of Y with those (optimal) rotations."""
-    GY = (data.G32 @ Y.astype(np.float32)).reshape(data.weights.shape + (3,))
+    GY = (data.G @ Y.astype(np.float32)).reshape(data.weights.shape + (3,))
     rotated, e = local_step(GY, data.rest_edges, targets, data.weights, quaternions)
     a = Y[AFFINE_ROWS:].ravel()
     e += data.lam * float(a @ a) + soft.energy(Y) + _free_energy(data, Y)
@@ -386,19 +381,21 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         quaternions = identity_quaternions(nb)
     soft = _SoftTerm(data, Q)
     rhs0 = soft.rhs(data.K)
-    # Displacement form X = X_id + Y: the rest edges G X_id are exact in float64, so the
-    # float32 products cost no accuracy at the rest pose and little anywhere else.
+    # Displacement form X = X_id + Y: the rest edges G X_id are kept exactly, and the
+    # iterations only multiply displacements. Those are rounded to float32 before the float64
+    # products (a remnant of float32 copies of G); dropping the rounding is faster but moves
+    # the fork's FMM leak from 2.1% to 2.2%, a change of behaviour for a commit of its own.
     Y = np.array(X0, dtype=np.float64, copy=True)
     Y[:3, :3] -= np.eye(3)
     if seed_rotations and iterations > 0:
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
-        Y = _global_step(data, data.GtW32 @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
+        Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
     rotated, e = _local(data, targets, soft, Y, quaternions)
     dF, dG = [], []  # the last ``anderson`` differences of f = g(Y) - Y and of g(Y)
     f_prev = g_prev = None
     for _ in range(int(iterations)):
-        g = _global_step(data, data.GtW32 @ rotated.astype(np.float32) + rhs0, Q).reshape(-1)
+        g = _global_step(data, data.GtW @ rotated.astype(np.float32) + rhs0, Q).reshape(-1)
         f = g - Y.reshape(-1)
         if f_prev is not None and anderson:
             dF.append(f - f_prev)

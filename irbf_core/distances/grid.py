@@ -138,6 +138,13 @@ class VoxelDomain:
     def active_centers(self):
         return self.grid.voxel_centers(self.active_ijk)
 
+    def usable_centers(self):
+        """Centres (nu, 3) of the usable voxels in compact usable order (``argwhere`` order),
+        computed once."""
+        if getattr(self, "_usable_centers", None) is None:
+            self._usable_centers = self.grid.voxel_centers(np.argwhere(self.usable))
+        return self._usable_centers
+
     def _active_tree(self):
         """KD-tree of the active voxel centres, built once (far-point fallback of sample)."""
         if getattr(self, "_tree", None) is None:
@@ -210,7 +217,7 @@ class VoxelDomain:
                     hi = np.full((rows.size, fields.shape[0]), -np.inf)
                     for c in range(8):
                         ok = sub[:, c] >= 0
-                        values = fields[:, sub[ok, c]].T
+                        values = fields_T[sub[ok, c]]
                         lo[ok] = np.minimum(lo[ok], values)
                         hi[ok] = np.maximum(hi[ok], values)
                     spread = np.max(np.where(np.isfinite(hi - lo), hi - lo, 0.0), axis=1)
@@ -225,7 +232,7 @@ class VoxelDomain:
             if missing.any():
                 # Far outside: nearest active voxel plus the way there.
                 dist, nearest = self._active_tree().query(P[missing])
-                out[s:s + chunk][missing] = fields[:, nearest].T + (dist[:, None] if grow else 0.0)
+                out[s:s + chunk][missing] = fields_T[nearest] + (dist[:, None] if grow else 0.0)
         return out
 
     def _same_side_weights(self, P, ijk, w, samples=(0.25, 0.5, 0.75)):
@@ -305,8 +312,7 @@ class DetourDistance:
         sub-voxel offset; kept, that noise changed the basis near a joint enough to let the
         fork's free prong follow by 10% instead of 2% (docs/distances.md).
         """
-        ijk = np.argwhere(domain.usable)
-        P = domain.grid.voxel_centers(ijk)
+        P = domain.usable_centers()
         E = np.linalg.norm(P[None, :, :] - self.centers[:, None, :], axis=2)
         excess = np.asarray(values_usable, dtype=np.float64) - E
         seen = visible_voxels(domain, self.centers, sources)
@@ -395,7 +401,7 @@ def source_voxels(domain: VoxelDomain, centers, candidates=64, samples=8):
 
     centers = np.asarray(centers, dtype=np.float64)
     spacing = domain.grid.spacing
-    P = domain.grid.voxel_centers(np.argwhere(domain.usable))
+    P = domain.usable_centers()
     tree = cKDTree(P)
     k = min(candidates, P.shape[0])
     dist, nearest = tree.query(centers, k=k)
@@ -426,8 +432,7 @@ def _sees(domain, centers, voxel_ids, samples):
     if domain.surface is None or domain.grid.is_shell or voxel_ids.size == 0:
         return np.ones(voxel_ids.shape, dtype=bool)
     V, F = domain.surface
-    P = domain.grid.voxel_centers(np.argwhere(domain.usable)[voxel_ids.reshape(-1)]).reshape(
-        voxel_ids.shape + (3,))
+    P = domain.usable_centers()[voxel_ids]
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
     Q = centers[:, None, None, :] + ts[None, None, :, None] * (P - centers[:, None, :])[:, :, None, :]
     inside = winding_number_inside(V, F, Q.reshape(-1, 3)).reshape(voxel_ids.shape + (samples,))
@@ -442,8 +447,7 @@ def visible_voxels(domain: VoxelDomain, centers, sources, step=0.5):
     seen when the straight segment from it to that voxel stays in usable voxels (sampled every
     ``step`` voxels). Barriers block it, so nothing is seen across a slit.
     """
-    ijk = np.argwhere(domain.usable)
-    P = domain.grid.voxel_centers(ijk)
+    P = domain.usable_centers()
     centers = np.asarray(centers, dtype=np.float64)
     entry = np.array([src[np.argmin(np.linalg.norm(P[src] - c, axis=1))] for c, src in zip(centers, sources)])
     out = np.empty((len(centers), P.shape[0]), dtype=np.bool_)

@@ -161,8 +161,7 @@ class HeatDistance(DetourDistance):
             e = np.linalg.norm(P - c, axis=1)
             shift = np.mean(phi[near, j] - e[near])
             dist = phi[:, j] - shift
-            source_piece = label[near[0]]
-            values[j] = np.where(label == source_piece, np.maximum(dist, 0.0), e + UNREACHABLE)
+            values[j] = np.where(label == source_label[j], np.maximum(dist, 0.0), e + UNREACHABLE)
         self._set_detour(d, values, sources)
         if progress is not None:
             progress(1.0)
