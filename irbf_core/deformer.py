@@ -151,6 +151,7 @@ class Deformer:
         self.X = identity_coefficients(self.rank)
         self._quaternions = identity_quaternions(len(self.spheres))
         self._cold = True
+        self._seeded = False  # next solve starts from the rotations given (adopt_pose)
         self.sphere_transforms = np.tile(np.eye(3), (len(self.spheres.radii), 1, 1))
         self._edge_targets = self._rest_edges.copy()
         self.handles = []
@@ -473,10 +474,12 @@ class Deformer:
         cold = self._cold and len(self.handles) > 0
         if cold:
             self._quaternions = self._seed_quaternions()
+        seeded = cold or self._seeded
         self.X = solver_solve(data, self._edge_targets, self._constraint_targets(), self.X, iterations,
                               quaternions=self._quaternions, energies=energies,
-                              seed_rotations=cold)
+                              seed_rotations=seeded)
         self._cold = self._cold and iterations == 0
+        self._seeded = self._seeded and iterations == 0
         self.timings["solve"] = time.perf_counter() - t
         return self.X
 
@@ -497,11 +500,31 @@ class Deformer:
         return energy(data, self.X, self._edge_targets,
                       group_targets(data, self._moments, self._transforms_unit))
 
+    def adopt_pose(self, other):
+        """Take over the pose of another Deformer of the same mesh (another distance method,
+        say): its handles, sphere transforms and sphere rotations. The next :meth:`solve`
+        starts from those rotations, so it lands on the pose in its first step instead of
+        starting again from the rest pose."""
+        self.set_handles([replace(h, vertices=h.vertices.copy(), transform=h.transform.copy())
+                          for h in other.handles])
+        same_spheres = (len(other.spheres) == len(self.spheres)
+                        and np.allclose(other.spheres.centers, self.spheres.centers)
+                        and np.allclose(other.spheres.radii, self.spheres.radii))
+        if same_spheres:
+            self.set_sphere_transforms(other.sphere_transforms)
+            self._quaternions = other._quaternions.copy()
+            self.X = identity_coefficients(self.rank)
+            self._cold = False
+            self._seeded = not other._cold
+        else:
+            self.reset_pose()
+
     def reset_pose(self):
         """Back to the identity map (handles keep their transforms until changed)."""
         self.X = identity_coefficients(self.rank)
         self._quaternions = identity_quaternions(len(self.spheres))
         self._cold = True
+        self._seeded = False
 
     # ----------------------------------------------------------------- evaluation
     def vertices(self):
@@ -552,3 +575,15 @@ class Deformer:
     def center_positions(self):
         """IRBF centres (m, 3) in the user's frame."""
         return self.frame.from_unit(self.centers)
+
+
+def warm_cache(V, F, params=None, cache=True, progress=None, density=None):
+    """Compute the precomputation of (V, F) with ``params`` into the on-disk cache (a no-op
+    when it is there already); for background processes that get methods ready ahead.
+
+    Returns
+    -------
+    bool
+        True when the entry was already in the cache.
+    """
+    return Deformer(V, F, params, progress=progress, density=density, cache=cache).cache_hit

@@ -36,3 +36,70 @@ def boundary_edge_count(F):
     edges = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
     _, counts = np.unique(edges, axis=0, return_counts=True)
     return int(np.sum(counts == 1))
+
+
+def unique_edges(F):
+    """Undirected edges (e, 2) int64 of a triangle mesh, each once, sorted by (i, j)."""
+    F = np.asarray(F, dtype=np.int64)
+    E = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    return np.unique(E, axis=0)
+
+
+def edge_stretch(V_rest, V_posed, edges):
+    """Stretch of every edge, ``max(|e'| / |e|, |e| / |e'|)`` (1 when the length is kept).
+
+    Parameters
+    ----------
+    V_rest, V_posed : (n, 3) float arrays
+    edges : (e, 2) int array, e.g. from :func:`unique_edges`
+
+    Returns
+    -------
+    (e,) float64 array
+        Edges of zero rest length give 1.
+    """
+    V_rest = np.asarray(V_rest, dtype=np.float64)
+    V_posed = np.asarray(V_posed, dtype=np.float64)
+    a = np.linalg.norm(V_rest[edges[:, 0]] - V_rest[edges[:, 1]], axis=1)
+    b = np.linalg.norm(V_posed[edges[:, 0]] - V_posed[edges[:, 1]], axis=1)
+    ok = a > 0
+    out = np.ones(edges.shape[0])
+    out[ok] = np.maximum(b[ok] / a[ok], a[ok] / np.maximum(b[ok], 1e-300))
+    return out
+
+
+def stretch_summary(V_rest, V_posed, F):
+    """``{"max_edge_stretch", "p999_edge_stretch"}`` of a posed mesh (the report's fields)."""
+    s = edge_stretch(V_rest, V_posed, unique_edges(F))
+    return {"max_edge_stretch": float(s.max()), "p999_edge_stretch": float(np.quantile(s, 0.999))}
+
+
+class VertexStretch:
+    """Per-vertex distortion for display: the largest stretch of the edges at each vertex.
+
+    Built once per mesh (edges, rest lengths, the edges grouped by vertex); calling it on posed
+    positions is vectorised, cheap enough for every frame of a drag.
+
+    Parameters
+    ----------
+    V_rest : (n, 3) float array
+    F : (f, 3) int array
+    """
+
+    def __init__(self, V_rest, F):
+        self.V_rest = np.asarray(V_rest, dtype=np.float64)
+        self.edges = unique_edges(F)
+        ends = self.edges.reshape(-1)
+        self._order = np.argsort(ends, kind="stable")
+        sorted_ends = ends[self._order]
+        self._vertices, self._starts = np.unique(sorted_ends, return_index=True)
+        self.n = self.V_rest.shape[0]
+
+    def __call__(self, V_posed):
+        """(n,) float64: the largest stretch of each vertex's edges (1 for an isolated vertex)."""
+        s = edge_stretch(self.V_rest, V_posed, self.edges)
+        per_end = np.repeat(s, 2)[self._order]
+        out = np.ones(self.n)
+        if per_end.size:
+            out[self._vertices] = np.maximum.reduceat(per_end, self._starts)
+        return out

@@ -20,6 +20,8 @@ DISTANCE_METHODS = {
     "mvc": MVCDistance,
     "heat": HeatDistance,
 }
+#: How the methods are named in a user interface.
+DISTANCE_LABELS = {"euclidean": "Euclidean", "fmm": "FMM", "mvc": "MVC", "heat": "Heat"}
 
 
 def make_interior_distance(name, V, F, centers, grid=None, progress=None, **options):
