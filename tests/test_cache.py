@@ -88,3 +88,67 @@ def test_progress_reports_stages_in_order_and_can_cancel(mesh):
 
     with pytest.raises(Cancelled):
         Deformer(V, F, PARAMS, progress=cancel)
+
+
+# Every setting that shapes the precomputation, with a value that differs from CHEAP's.
+PRECOMPUTE_CHANGES = [("distance", "fmm"), ("n_centers", 21), ("sampling", "random"),
+                      ("sphere_method", "skeleton"), ("grid_resolution", 26),
+                      ("radius_factor", 0.8), ("max_overlap", 0.4), ("min_sphere_radius", 0.01),
+                      ("max_spheres", 30), ("seed", 3), ("proxy_threshold", 100),
+                      ("proxy_size", 50)]
+CHEAP = dict(n_centers=20, grid_resolution=24, max_spheres=40)
+
+
+@pytest.fixture(scope="module")
+def warm(tmp_path_factory):
+    """A cache folder holding one Euclidean entry of a small capsule."""
+    folder = tmp_path_factory.mktemp("cache")
+    V, F = capsule(count=(10, 10))
+    assert not Deformer(V, F, IRBFParams(**CHEAP), cache=folder).cache_hit
+    return folder, V, F
+
+
+@pytest.mark.parametrize("name, value", PRECOMPUTE_CHANGES)
+def test_every_precompute_setting_misses_the_cache(warm, tmp_path, name, value):
+    folder, V, F = warm
+    assert {n for n, _ in PRECOMPUTE_CHANGES} == set(IRBFParams.PRECOMPUTE_KEYS)
+    local = tmp_path / "c"
+    local.mkdir()
+    for entry in folder.glob("*.npz"):
+        (local / entry.name).write_bytes(entry.read_bytes())
+    assert Deformer(V, F, IRBFParams(**CHEAP), cache=local).cache_hit
+    changed = Deformer(V, F, IRBFParams(**{**CHEAP, name: value}), cache=local)
+    assert not changed.cache_hit, f"changing {name} reused the entry of another setting"
+    assert getattr(changed.params, name) == value
+
+
+def test_a_density_misses_the_cache(warm, tmp_path):
+    _, V, F = warm
+    params = IRBFParams(**CHEAP, sampling="adaptive")
+    one = np.ones(V.shape[0])
+    assert not Deformer(V, F, params, density=one, cache=tmp_path).cache_hit
+    assert Deformer(V, F, params, density=one, cache=tmp_path).cache_hit
+    other = one.copy()
+    other[V[:, 2] > 0] = 4.0
+    assert not Deformer(V, F, params, density=other, cache=tmp_path).cache_hit
+
+
+@pytest.mark.parametrize("name, value", [("h", 0.3), ("rim_weight", 0.0), ("lam", 1e-6),
+                                         ("kernel", "imq"), ("constraint_mode", "soft")])
+def test_solve_settings_share_the_entry(warm, name, value):
+    # They only change the basis or the solve: the precomputation is reused, not redone.
+    folder, V, F = warm
+    assert Deformer(V, F, IRBFParams(**{**CHEAP, name: value}), cache=folder).cache_hit
+
+
+def test_an_fmm_entry_is_not_a_euclidean_one(tmp_path):
+    # Through the fork, where the two differ most: the free prong stays with FMM only.
+    from irbf_core.shapes import tuning_fork
+
+    V, F = tuning_fork(subdivisions=2)
+    params = dict(n_centers=60, grid_resolution=48)
+    euclid = Deformer(V, F, IRBFParams(**params), cache=tmp_path)
+    fmm = Deformer(V, F, IRBFParams(**params, distance="fmm"), cache=tmp_path)
+    assert not fmm.cache_hit and fmm.distance.name == "fmm"
+    P = V[::50]
+    assert not np.allclose(fmm.distance(P), euclid.distance(P))

@@ -50,7 +50,7 @@ def test_pose_json_writes_mesh_and_report(capsule_files, tmp_path):
     assert REPORT_KEYS <= set(r) and TIMING_KEYS <= set(r["timings_s"])
     assert r["vertices"] == V.shape[0] and r["centers"] == 60 and r["iterations"] == 30
     assert r["max_constraint_error"] < 0.005
-    assert 0.9 < r["volume_ratio"] < 1.1
+    assert 0.97 <= r["volume_ratio"] <= 1.03
     assert r["boundary_edges"] == 0
 
 

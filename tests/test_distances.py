@@ -5,7 +5,10 @@ import trimesh
 
 from irbf_core import Deformer, Handle, IRBFParams
 from irbf_core.distances import DISTANCE_METHODS, make_interior_distance
-from irbf_core.distances.grid import UNREACHABLE, make_domain, source_voxels, visible_voxels
+from irbf_core.distances.fmm import fmm_grid_distances
+from irbf_core.distances.grid import (UNREACHABLE, grid_with_at_most, make_domain, source_voxels,
+                                      visible_voxels)
+from irbf_core.distances.heat import heat_grid_distances
 from irbf_core.frame import UnitFrame
 from irbf_core.sampling import sample_centers
 from irbf_core.shapes import tuning_fork, u_shape, u_tip_path_length
@@ -53,6 +56,39 @@ def test_straight_paths_inside_are_exactly_euclidean(convex, method):
     E = np.linalg.norm(P[:, None] - C[None], axis=2)
     assert np.mean(np.abs(D - E) < 1e-9) >= 0.9
     assert np.mean(np.abs(D - E)[E > 0.05] / E[E > 0.05]) <= 0.002
+
+
+GRID_SOLVERS = {"fmm": fmm_grid_distances, "heat": heat_grid_distances}
+
+
+def grid_solve(method, Vn, F, grid, centers):
+    """The grid solver's own distances (before the detour form) at the usable voxels."""
+    if method == "heat":  # as HeatDistance runs it: on a coarser grid of its own
+        grid = grid_with_at_most(grid, Vn, F, 20000)
+    domain = make_domain(grid, Vn, F)
+    values, _ = GRID_SOLVERS[method](domain, centers)
+    return domain, values
+
+
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+def test_grid_solvers_in_a_convex_solid_give_straight_lines(convex, method):
+    # The detour form makes the stored distance exactly Euclidean in a convex solid whatever
+    # the grid solver computed: this checks the solver itself (measured mean error: FMM
+    # 1.0% / 1.4%, heat 1.5% / 0.6% in the ball / box, beyond 5 voxels from the centre).
+    Vn, F, grid, C, P = convex
+    domain, values = grid_solve(method, Vn, F, grid, C)
+    E = np.linalg.norm(domain.usable_centers()[None] - C[:, None], axis=2)
+    far = E > 5 * domain.grid.spacing
+    assert np.mean(np.abs(values - E)[far] / E[far]) <= 0.025
+
+
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+def test_grid_solvers_go_round_the_u(u, method):
+    Vn, F, grid, tips, truth = u
+    domain, values = grid_solve(method, Vn, F, grid, tips[:1])
+    U = domain.usable_centers()
+    k = int(np.argmin(np.linalg.norm(U - tips[1], axis=1)))  # measured +1.7% (FMM), +1.4% (heat)
+    assert abs(values[0, k] - truth) <= 0.03 * truth
 
 
 @pytest.fixture(scope="module")

@@ -49,3 +49,41 @@ def test_obj_unreferenced_vertices_are_kept(tmp_path):
     path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 5 5\nv 0 0 1\nf 1 2 3\nf 1 2 5\n")
     V, F = load_mesh(path)
     assert V.shape == (5, 3) and F.tolist() == [[0, 1, 2], [0, 1, 4]]
+
+
+class Interrupted(BaseException):
+    """Stands for the process being killed between writing and renaming."""
+
+
+def writers(tmp_path):
+    from irbf_core import Handle, save_pose_json
+    from irbf_core.cache import save_entry
+
+    V, F = capsule(count=(6, 6))
+    return {
+        "mesh": (tmp_path / "posed.obj", lambda p: save_mesh(p, V * 2.0, F)),
+        "pose": (tmp_path / "pose.json", lambda p: save_pose_json(p, [Handle([0, 1])])),
+        "cache entry": (tmp_path / ("0" * 40 + ".npz"),
+                        lambda p: save_entry("0" * 40, {"a": np.ones(3)}, p.parent)),
+    }
+
+
+@pytest.mark.parametrize("writer", ["mesh", "pose", "cache entry"])
+def test_a_save_interrupted_before_its_rename_keeps_the_old_file(tmp_path, monkeypatch, writer):
+    import os
+
+    path, write = writers(tmp_path)[writer]
+    path.write_bytes(b"the previous version")
+
+    def killed(src, dst):
+        raise Interrupted()
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(Interrupted):
+        write(path)
+    assert path.read_bytes() == b"the previous version"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]  # no temporary left
+    monkeypatch.undo()
+    write(path)
+    assert path.read_bytes() != b"the previous version"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [path.name]

@@ -162,3 +162,27 @@ def test_set_handle_transforms_matches_set_handles(capsule_deformer, capsule_mes
     assert d._solver_data() is factor
     d.solve(15)
     assert np.allclose(d.vertices(), expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["soft", "hard"])
+@pytest.mark.parametrize("jump", ["drag", "undo"])
+def test_energy_never_rises_after_a_warm_started_jump(capsule_deformer, capsule_mesh, mode, jump):
+    # A warm start far from the new minimum (a fast drag, an undo that keeps the coefficients)
+    # is where an accelerated step that raises the energy would be taken.
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    d.set_params(constraint_mode=mode)
+    bottom, top = end_handles(V, 0.02 if mode == "hard" else 0.1)
+    if mode == "hard":
+        bottom, top = bottom[:3], top[:3]
+    bent = transform(rotation([1, 0, 0], 1.2), t=(0, -0.9, -0.2))
+    d.set_handles([Handle(bottom), Handle(top, bent)])
+    d.solve(40)
+    other = (transform(rotation([0, 1, 1], -0.9), t=(0.6, 0.3, -0.3)) if jump == "drag"
+             else np.eye(4))
+    d.set_handle_transforms([np.eye(4), other])
+    assert d.constraint_mode == mode
+    energies = []
+    d.solve(40, energies=energies)
+    e = np.array(energies)
+    assert np.all(np.diff(e) <= 1e-7 * e[0]), f"energy rose by {np.diff(e).max() / e[0]:.2e} of E"

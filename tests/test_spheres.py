@@ -43,3 +43,12 @@ def test_prune_drops_small_and_overlapping():
                 np.array([1.0, 0.9, 0.5, 0.01]))
     kept = prune_spheres(s, max_overlap=0.5, min_radius=0.05)
     assert np.allclose(kept.radii, [1.0, 0.5])
+
+
+@pytest.mark.parametrize("method", ["packing", "skeleton"])
+@pytest.mark.parametrize("factor", [0.9, 0.6])
+def test_radii_are_their_fraction_of_the_distance_to_the_surface(torus, method, factor):
+    V, F = torus
+    grid = voxelize_interior(V, F, resolution=48)
+    s = fill_spheres(grid, V, F, method=method, radius_factor=factor, min_radius=0.02)
+    assert np.allclose(s.radii, factor * unsigned_distance(V, F, s.centers), rtol=1e-9, atol=0)

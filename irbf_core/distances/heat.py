@@ -48,8 +48,139 @@ def _spd_factor(A):
                 options=dict(SymmetricMode=True))
 
 
+def _difference_operator(domain):
+    """Edge difference operator D (E, n) of the usable voxels' 6-neighbour edges, ``(D u)_e =
+    (u_j - u_i) / h``, with the edges' ends and axes and the voxel centres (n, 3)."""
+    h = domain.grid.spacing
+    I, J, A, ijk = _axis_edges(domain)
+    E, n = I.size, ijk.shape[0]
+    D = sp.csr_matrix((np.concatenate([-np.ones(E), np.ones(E)]) / h,
+                       (np.concatenate([np.arange(E)] * 2), np.concatenate([I, J]))),
+                      shape=(E, n))
+    return D, I, J, A, domain.grid.voxel_centers(ijk)
+
+
+def _unit_directions(u, D, I, J, A):
+    """``-grad u / |grad u|`` per voxel (n, 3, k) from heat ``u`` (n, k): each axis component
+    the mean of the voxel's edges along that axis (one-sided at the boundary)."""
+    n = u.shape[0]
+    du = D @ u  # (E, k)
+    grad = np.zeros((n, 3, u.shape[1]))
+    count = np.zeros((n, 3))
+    for end in (I, J):
+        np.add.at(grad, (end, A), du)
+        np.add.at(count, (end, A), 1.0)
+    grad /= np.maximum(count, 1.0)[:, :, None]
+    # Scale before squaring: far from the source the gradient is ~1e-160, its square
+    # underflows, and dividing by a zero norm gave "unit" vectors of length 1e134.
+    largest = np.abs(grad).max(axis=1, keepdims=True)
+    grad /= np.where(largest > 0, largest, 1.0)
+    norm = np.linalg.norm(grad, axis=1, keepdims=True)
+    return -grad / np.maximum(norm, 1e-300)
+
+
+def _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, D, I, J, A):
+    """Replace, in place, the directions of ``X`` where the heat ``u`` underflowed.
+
+    The heat decays by about 10x per voxel, so beyond ~250 voxels of path it underflows and its
+    gradient has no direction (NaN distances on a 128 grid of the fork). There the direction
+    comes from a solve with a 16x larger t, repeated while needed: a blunter, but defined,
+    direction field far from the source. Only voxels the centre's heat can reach count:
+    another connected piece never warms up.
+    """
+    n = u.shape[0]
+    weak = (u < UNDERFLOW * u.max(axis=0, keepdims=True)) & (label[:, None] == source_label[None, :])
+    scale = 1.0
+    while weak.any() and scale < 16.0 ** 4:
+        scale *= 16.0
+        cols = np.flatnonzero(weak.any(axis=0))
+        u_wide = _spd_factor(sp.identity(n, format="csc") + scale * t * L).solve(delta[:, cols])
+        X_wide = _unit_directions(u_wide, D, I, J, A)
+        for k, j in enumerate(cols):
+            X[weak[:, j], :, j] = X_wide[weak[:, j], :, k]
+        weak[:, cols] &= u_wide < UNDERFLOW * u_wide.max(axis=0, keepdims=True)
+
+
+def _integrate_directions(X, L, D, I, J, A, label):
+    """Distances ``phi`` (n, k) solving ``L phi = div X``, up to a constant per piece."""
+    # Divergence as the adjoint of D: edge flux = mean of X along the edge's axis.
+    flux = 0.5 * (X[I, A] + X[J, A])  # (E, k)
+    div = D.T @ flux                   # = -div X in the sign convention of L = D^T D
+    # L = D^T D is minus the Laplacian, D^T minus the divergence. L is singular on each
+    # connected piece (constants): pin one voxel per piece, symmetrically.
+    n = L.shape[0]
+    _, pin = np.unique(label, return_index=True)
+    keep = np.ones(n)
+    keep[pin] = 0.0
+    Kp = sp.diags(keep)
+    L_pinned = Kp @ L @ Kp + sp.diags(1.0 - keep)
+    div[pin] = 0.0
+    return _spd_factor(L_pinned).solve(div)
+
+
+def heat_grid_distances(domain, centers, time_factor=0.5, progress=None):
+    """Heat-method distances from each centre to every usable voxel.
+
+    Heat ``u`` from each centre's source voxels (:func:`source_voxels`, weighted by proximity)
+    for a time ``t = (time_factor * spacing)^2``; the unit field ``X = -grad u / |grad u|``;
+    the distance solves ``L phi = div X``, shifted so the source sits at its ball distance.
+    Both linear systems are factored once and solved for all centres at once. Voxels of
+    another connected piece get ``Euclidean + UNREACHABLE``.
+
+    Parameters
+    ----------
+    domain : VoxelDomain
+    centers : (m, 3) float64 array
+    time_factor : float
+    progress : callable or None
+
+    Returns
+    -------
+    values : (m, nu) float32 array
+        Distances at the usable voxels, in ``np.argwhere(domain.usable)`` order.
+    sources : list of m int64 arrays
+    """
+    centers = np.asarray(centers, dtype=np.float64)
+    D, I, J, A, P = _difference_operator(domain)
+    n = P.shape[0]
+    L = (D.T @ D).tocsc()
+    if progress is not None:
+        progress(0.05)
+    t = (time_factor * domain.grid.spacing) ** 2
+    heat = _spd_factor(sp.identity(n, format="csc") + t * L)
+    radius, sources = source_voxels(domain, centers)
+    m = centers.shape[0]
+    delta = np.zeros((n, m))
+    for j, c in enumerate(centers):
+        near = sources[j]
+        w = np.maximum(radius[j] - np.linalg.norm(P[near] - c, axis=1), 1e-12)
+        delta[near, j] = w / w.sum()
+    u = heat.solve(delta)
+    if progress is not None:
+        progress(0.4)
+    X = _unit_directions(u, D, I, J, A)
+    pieces, label = csgraph.connected_components(L, directed=False)
+    source_label = np.array([label[src[0]] for src in sources])
+    _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, D, I, J, A)
+    if progress is not None:
+        progress(0.6)
+    phi = _integrate_directions(X, L, D, I, J, A, label)
+    if progress is not None:
+        progress(0.9)
+    # Shift so each centre's own source region sits at its (small) ball distance.
+    values = np.empty((m, n), dtype=np.float32)
+    for j, c in enumerate(centers):
+        near = sources[j]
+        e = np.linalg.norm(P - c, axis=1)
+        shift = np.mean(phi[near, j] - e[near])
+        values[j] = np.where(label == source_label[j], np.maximum(phi[:, j] - shift, 0.0),
+                             e + UNREACHABLE)
+    return values, sources
+
+
 class HeatDistance(DetourDistance):
-    """Interior distance by the heat method on the usable voxels.
+    """Interior distance by the heat method on the usable voxels (:func:`heat_grid_distances`),
+    stored as its detour over the straight line (:class:`DetourDistance`).
 
     Parameters
     ----------
@@ -58,12 +189,11 @@ class HeatDistance(DetourDistance):
     grid : InteriorGrid
     progress : callable or None
     time_factor : float
-        ``t = (time_factor * h)^2`` with h the voxel size. Chosen when the whole distance was
-        stored (before the detour formulation): factor 0.5 kept convex solids within 1.7%
-        (sphere) and 0.6% (box) of Euclidean and the U within 1.9% of its path, against
-        1.6% / 0.5% and 4.3% for Crane et al.'s factor 1 (the mean edge length squared) and
-        3.6% / 2.4% in convex solids for factor 3. Now: 0.2% / 0.0% and 0.8%
-        (docs/distances.md).
+        ``t = (time_factor * h)^2`` with h the voxel size; 0.5 by measurement against ground
+        truth (docs/distances.md).
+    max_voxels : int
+        The heat method runs on a grid of at most about this many inside voxels: its two
+        sparse factorisations grow like n^2 on a 3D grid, and the heat distance is smooth.
     """
 
     name = "heat"
@@ -72,97 +202,10 @@ class HeatDistance(DetourDistance):
                  max_voxels=20000):
         if grid is None:
             raise ValueError("heat needs the interior grid")
-        # Two sparse factorisations grow like n^2 on a 3D grid: a coarser grid of its own
-        # keeps them to seconds, and the heat distance is smooth anyway.
         grid = grid_with_at_most(grid, V, F, max_voxels)
         self.centers = np.asarray(centers, dtype=np.float64)
-        self.domain = d = make_domain(grid, V, F)
-        h = grid.spacing
-        I, J, A, ijk = _axis_edges(d)
-        n = ijk.shape[0]
-        P = grid.voxel_centers(ijk)
-        E = I.size
-        # Edge difference operator D (E x n): (D u)_e = (u_j - u_i) / h; L = D^T D (PSD).
-        D = sp.csr_matrix((np.concatenate([-np.ones(E), np.ones(E)]) / h,
-                           (np.concatenate([np.arange(E)] * 2), np.concatenate([I, J]))),
-                          shape=(E, n))
-        L = (D.T @ D).tocsc()
-        if progress is not None:
-            progress(0.05)
-        t = (time_factor * h) ** 2
-        heat = _spd_factor(sp.identity(n, format="csc") + t * L)
-        # Sources: the voxels of a small ball around each centre that it sees (its own side
-        # of a slit), weighted by proximity.
-        radius, sources = source_voxels(d, self.centers)
-        m = self.centers.shape[0]
-        delta = np.zeros((n, m))
-        for j, c in enumerate(self.centers):
-            near = sources[j]
-            w = np.maximum(radius[j] - np.linalg.norm(P[near] - c, axis=1), 1e-12)
-            delta[near, j] = w / w.sum()
-        u = heat.solve(delta)
-        if progress is not None:
-            progress(0.4)
-
-        def directions(u):
-            # Per-voxel gradient by averaging the two axis edges (one-sided at the boundary).
-            du = D @ u  # (E, k)
-            grad = np.zeros((n, 3, u.shape[1]))
-            count = np.zeros((n, 3))
-            for end in (I, J):
-                np.add.at(grad, (end, A), du)
-                np.add.at(count, (end, A), 1.0)
-            grad /= np.maximum(count, 1.0)[:, :, None]
-            # Scale before squaring: far from the source the gradient is ~1e-160, its square
-            # underflows, and dividing by a zero norm gave "unit" vectors of length 1e134.
-            largest = np.abs(grad).max(axis=1, keepdims=True)
-            grad /= np.where(largest > 0, largest, 1.0)
-            norm = np.linalg.norm(grad, axis=1, keepdims=True)
-            return -grad / np.maximum(norm, 1e-300)
-
-        X = directions(u)
-        # The heat decays by about 10x per voxel at this t, so beyond ~250 voxels of path it
-        # underflows and its gradient has no direction (NaN distances on a 128 grid of the
-        # fork). There the direction comes from a solve with a 16x larger t, repeated while
-        # needed: a blunter, but defined, direction field far from the source.
-        # Only voxels the centre's heat can reach: another connected piece never warms up.
-        pieces, label = csgraph.connected_components(L, directed=False)
-        source_label = np.array([label[src[0]] for src in sources])
-        weak = (u < UNDERFLOW * u.max(axis=0, keepdims=True)) & (label[:, None] == source_label[None, :])
-        scale = 1.0
-        while weak.any() and scale < 16.0 ** 4:
-            scale *= 16.0
-            cols = np.flatnonzero(weak.any(axis=0))
-            u_wide = _spd_factor(sp.identity(n, format="csc") + scale * t * L).solve(delta[:, cols])
-            X_wide = directions(u_wide)
-            for k, j in enumerate(cols):
-                X[weak[:, j], :, j] = X_wide[weak[:, j], :, k]
-            weak[:, cols] &= u_wide < UNDERFLOW * u_wide.max(axis=0, keepdims=True)
-        # Divergence as the adjoint of D: edge flux = mean of X along the edge's axis.
-        flux = 0.5 * (X[I, A] + X[J, A])  # (E, m)
-        div = D.T @ flux                   # = -div X in the sign convention of L = D^T D
-        if progress is not None:
-            progress(0.6)
-        # L phi = D^T flux (L = D^T D is minus the Laplacian, D^T minus the divergence). L is
-        # singular on each connected piece (constants): pin one voxel per piece, symmetrically.
-        _, pin = np.unique(label, return_index=True)
-        keep = np.ones(n)
-        keep[pin] = 0.0
-        Kp = sp.diags(keep)
-        L_pinned = Kp @ L @ Kp + sp.diags(1.0 - keep)
-        div[pin] = 0.0
-        phi = _spd_factor(L_pinned).solve(div)
-        if progress is not None:
-            progress(0.9)
-        # Shift so each centre's own source region sits at its (small) ball distance.
-        values = np.empty((m, n), dtype=np.float32)
-        for j, c in enumerate(self.centers):
-            near = sources[j]
-            e = np.linalg.norm(P - c, axis=1)
-            shift = np.mean(phi[near, j] - e[near])
-            dist = phi[:, j] - shift
-            values[j] = np.where(label == source_label[j], np.maximum(dist, 0.0), e + UNREACHABLE)
-        self._set_detour(d, values, sources)
+        domain = make_domain(grid, V, F)
+        values, sources = heat_grid_distances(domain, self.centers, time_factor, progress)
+        self._set_detour(domain, values, sources)
         if progress is not None:
             progress(1.0)
-
