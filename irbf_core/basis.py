@@ -13,6 +13,8 @@ affine map exact: with ``X = [A^T; t^T; 0]``, ``beta(p) @ X = A p + t``.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 AFFINE_ROWS = 4
@@ -149,3 +151,120 @@ def evaluate(points, phi, X, exact=True, chunk=65536):
     for s in range(0, phi.shape[0], chunk):
         out[s:s + chunk] += phi[s:s + chunk].astype(np.float64) @ a
     return out
+
+
+@dataclass
+class Basis:
+    """The IRBF rows a solve needs, built from a :class:`~irbf_core.precompute.Precomputation`
+    for one kernel and width (:func:`build_basis`). Coefficients live in the expressible
+    directions ``a = W z`` (:func:`reduced_rbf_directions`); every row here is in z.
+
+    Attributes
+    ----------
+    h : float
+    kernel : str
+    directions : (m, r) float64 array
+        ``W``.
+    G : (3 nb, 4 + r) float64 array
+        Rows of the spheres' diameters (plus end minus minus end), three per sphere.
+    bending_rows : (3 nb, 4 + r) float64 array
+        Rows of the differences of the diameters' midpoints (the rims' bending term,
+        :func:`irbf_core.rigidity.bending_rows`).
+    rest_edges : (nb, 3, 3) float64 array
+        The diameters at rest, ``2 r_b u_i``.
+    display_T : (4 + r, n) float32 array or None
+        Rows ``[x, y, z, 1, (phi W)^T]`` of every vertex, transposed: one (3, K) x (K, n)
+        product per frame gives every vertex. None on a proxy.
+    proxy_T : (r, 4 n_p) float32 array or None
+        Rows and Jacobian rows of the proxies (:func:`irbf_core.proxy.proxy_rows`), transposed.
+    """
+
+    h: float
+    kernel: str
+    directions: np.ndarray
+    G: np.ndarray
+    bending_rows: np.ndarray
+    rest_edges: np.ndarray
+    display_T: np.ndarray = None
+    proxy_T: np.ndarray = None
+
+    @property
+    def rank(self):
+        """Number of RBF coefficient directions solved for (``<= m - 1``)."""
+        return self.directions.shape[1]
+
+
+def exact_rows(pre, basis, P, chunk=65536):
+    """Reduced RBF rows (k, r) float64 of unit-frame points ``P`` (k, 3), from the distance."""
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 3)
+    out = np.empty((P.shape[0], basis.rank))
+    for s in range(0, P.shape[0], chunk):
+        out[s:s + chunk] = normalized_rbf(pre.distance(P[s:s + chunk]), basis.h,
+                                          kernel=basis.kernel) @ basis.directions
+    return out
+
+
+def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536):
+    """The IRBF rows of a precomputation's structure points and vertices.
+
+    Parameters
+    ----------
+    pre : Precomputation
+    h : float
+        Kernel width (unit frame).
+    kernel : {"gaussian", "imq"}
+    rank_tol : float
+        See :func:`reduced_rbf_directions`.
+
+    Returns
+    -------
+    Basis
+    """
+    from .proxy import proxy_rows
+    from .rigidity import bending_rows, rest_edges
+
+    m = pre.m
+    plus, minus = pre.structure_points()
+    nb = plus.shape[0]
+    phi_plus = normalized_rbf(pre.D_plus.reshape(-1, m), h, kernel=kernel)
+    phi_minus = normalized_rbf(pre.D_minus.reshape(-1, m), h, kernel=kernel)
+    if pre.proxy is None:
+        points, D_points = pre.Vn, pre.D_vertices
+    else:
+        points = pre.Vn[pre.proxy.ids]
+        D_points = pre.distance(points)
+    n = points.shape[0]
+    chunks = [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)]
+
+    def phi_points(c):
+        return normalized_rbf(D_points[c], h, kernel=kernel)
+
+    # The vertex block (on a proxy, the proxies stand for the vertices) streams in chunks:
+    # no (n, m) float64 array.
+    gram = sum(centered_gram(phi_points(c)) for c in chunks) / n
+    gram = gram + centered_gram(phi_plus) / phi_plus.shape[0] \
+        + centered_gram(phi_minus) / phi_minus.shape[0]
+    W = directions_from_gram(gram, rank_tol)
+    # The three diameters carry the rotations; the octahedron's rims reduce to reweighted
+    # diameters plus a rotation-free bending term on the diameters' midpoints
+    # (irbf_core.rigidity), which the solver folds into its constant matrix.
+    rows_plus = np.concatenate([plus, np.ones((nb, 3, 1)), (phi_plus @ W).reshape(nb, 3, -1)], axis=2)
+    rows_minus = np.concatenate([minus, np.ones((nb, 3, 1)), (phi_minus @ W).reshape(nb, 3, -1)], axis=2)
+    basis = Basis(h=float(h), kernel=kernel, directions=W,
+                  G=(rows_plus - rows_minus).reshape(nb * 3, -1),
+                  bending_rows=bending_rows(rows_plus, rows_minus).reshape(nb * 3, -1),
+                  rest_edges=rest_edges(pre.spheres.radii))
+    if pre.proxy is not None:
+        rows = normalized_rbf(D_points, h, kernel=kernel) @ W
+        basis.proxy_T = np.ascontiguousarray(
+            proxy_rows(lambda P: exact_rows(pre, basis, P), points, rows).T.astype(np.float32))
+        return basis
+    # float32 halves the per-frame memory traffic (measured 1.6 ms for the armadillo's
+    # display against 3.2 ms for a row-major product plus a separate affine part).
+    display_T = np.empty((AFFINE_ROWS + W.shape[1], n), dtype=np.float32)
+    display_T[:3] = points.T
+    display_T[3] = 1.0
+    for c in chunks:
+        display_T[AFFINE_ROWS:, c] = (phi_points(c) @ W).T
+    basis.display_T = display_T
+    return basis

@@ -16,8 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .mesh_io import atomic_write, mesh_hash
+from .version import __version__
+
 #: Bump when the cached arrays change meaning; old entries then stop matching.
-CACHE_VERSION = 3  # 3: grid distances seeded on the own side, exact straight paths
+CACHE_VERSION = 4
 
 
 def cache_dir():
@@ -32,11 +35,8 @@ def cache_dir():
 
 def cache_key(V, F, params: dict):
     """Hex key of a mesh (n, 3), (f, 3) and the parameters that shape the precomputation."""
-    from . import __version__
-
     h = hashlib.sha256()
-    h.update(np.ascontiguousarray(V, dtype=np.float64).tobytes())
-    h.update(np.ascontiguousarray(F, dtype=np.int64).tobytes())
+    h.update(mesh_hash(V, F).encode())
     h.update(json.dumps(params, sort_keys=True).encode())
     h.update(f"{__version__}/{CACHE_VERSION}".encode())
     return h.hexdigest()[:40]
@@ -56,8 +56,6 @@ def _digest(arrays):
 def save_entry(key, arrays, folder=None):
     """Store a dict of arrays under ``key`` atomically; returns the path (None on failure:
     a cache that cannot be written must never stop the work)."""
-    from .mesh_io import atomic_write
-
     folder = Path(folder) if folder else cache_dir()
     try:
         folder.mkdir(parents=True, exist_ok=True)

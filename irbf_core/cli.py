@@ -35,7 +35,7 @@ def _progress_printer(stream):
 
 
 def _build_parser():
-    from .deformer import IRBFParams
+    from .params import IRBFParams
     from .distances import DISTANCE_METHODS
 
     defaults = IRBFParams()
@@ -63,7 +63,8 @@ def _build_parser():
 
 
 def cmd_pose(args):
-    from .deformer import Deformer, IRBFParams
+    from .deformer import Deformer
+    from .params import IRBFParams
     from .handles import load_pose_json, load_sel_def
     from .mesh_io import load_mesh, save_mesh
     from .metrics import boundary_edge_count, max_constraint_error, volume_ratio

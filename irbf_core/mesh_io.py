@@ -5,6 +5,7 @@ file are kept: a posed mesh written back lines up vertex for vertex with its inp
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
 from pathlib import Path
@@ -186,3 +187,12 @@ def atomic_write(path, data: bytes):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def mesh_hash(V, F):
+    """SHA-256 hex digest of a mesh's content: vertices (n, 3) as float64, faces (f, 3) as
+    int64 (the identity of a mesh for the cache and for saved sessions)."""
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(V, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(F, dtype=np.int64).tobytes())
+    return h.hexdigest()

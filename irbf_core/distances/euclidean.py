@@ -34,3 +34,12 @@ class EuclideanDistance:
     def __call__(self, points):
         """Distances (n, m) from every centre to ``points`` (n, 3)."""
         return pairwise_distances(points, self.centers)
+
+    def to_arrays(self):
+        """The distance as a dict of arrays (for the cache)."""
+        return {"centers": self.centers}
+
+    @classmethod
+    def from_arrays(cls, arrays, surface=None):
+        """Inverse of :meth:`to_arrays`."""
+        return cls(None, None, arrays["centers"])

@@ -29,6 +29,16 @@ _HALF_NEIGHBOURS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) f
                              if (i, j, k) > (0, 0, 0)])
 
 
+def compact_index(mask):
+    """Voxel indices (k, 3) of ``mask`` in C order, and an int64 array of the mask's shape
+    giving each of them its position in that order (-1 elsewhere): the map between a grid and
+    the compact arrays stored on part of it."""
+    ijk = np.argwhere(mask)
+    index = np.full(mask.shape, -1, dtype=np.int64)
+    index[tuple(ijk.T)] = np.arange(ijk.shape[0])
+    return ijk, index
+
+
 def _shift(a, offset, fill=False):
     """``out[x] = a[x + offset]`` with ``fill`` where ``x + offset`` leaves the array."""
     out = np.full_like(a, fill)
@@ -130,6 +140,24 @@ class VoxelDomain:
     @property
     def n_active(self):
         return self.active_ijk.shape[0]
+
+    def to_arrays(self):
+        """The domain as a dict of arrays (for the cache); the surface is not stored."""
+        return {**self.grid.to_arrays(), "usable": self.usable,
+                "active_ijk": self.active_ijk.astype(np.int32), "nearest_usable": self.nearest_usable}
+
+    @staticmethod
+    def from_arrays(arrays, surface=None):
+        """Inverse of :meth:`to_arrays`; ``surface`` is the (V, F) the domain was made for."""
+        grid = InteriorGrid.from_arrays(arrays)
+        active_ijk = np.asarray(arrays["active_ijk"], dtype=np.int64)
+        active = np.zeros(grid.shape, dtype=bool)
+        active[tuple(active_ijk.T)] = True
+        _, index = compact_index(active)
+        return VoxelDomain(grid=grid, usable=np.asarray(arrays["usable"], dtype=bool),
+                           active=active, index=index, active_ijk=active_ijk,
+                           nearest_usable=np.asarray(arrays["nearest_usable"], dtype=np.int64),
+                           surface=surface)
 
     def usable_mask_compact(self):
         """(na,) bool: which active voxels are usable."""
@@ -279,9 +307,7 @@ def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
     if not usable.any():
         usable = grid.inside.copy()
     active = ndimage.binary_dilation(usable, iterations=2)
-    active_ijk = np.argwhere(active)
-    index = np.full(grid.shape, -1, dtype=np.int64)
-    index[tuple(active_ijk.T)] = np.arange(active_ijk.shape[0])
+    active_ijk, index = compact_index(active)
     # Nearest usable voxel of every voxel (exact Euclidean, in voxel units).
     nearest = ndimage.distance_transform_edt(~usable, return_distances=False, return_indices=True)
     near_ijk = np.stack([n[active] for n in nearest], axis=1)
@@ -328,6 +354,20 @@ class DetourDistance:
         P = np.asarray(points, dtype=np.float64)
         return pairwise_distances(P, self.centers) + self.domain.sample(self.fields, P, grow=False)
 
+    def to_arrays(self):
+        """The distance as a dict of arrays (for the cache)."""
+        return {"centers": self.centers, "fields": self.fields, **self.domain.to_arrays()}
+
+    @classmethod
+    def from_arrays(cls, arrays, surface=None):
+        """Inverse of :meth:`to_arrays`; ``surface`` is the (V, F) it was computed for (unit
+        frame), which sampling near slits needs."""
+        obj = cls.__new__(cls)
+        obj.centers = np.asarray(arrays["centers"], dtype=np.float64)
+        obj.domain = VoxelDomain.from_arrays(arrays, surface)
+        obj.fields = np.asarray(arrays["fields"])
+        return obj
+
 
 def smooth_on_usable(domain: VoxelDomain, values, sigma=1.0):
     """Gaussian smoothing (sigma in voxels, cut at one voxel) of fields (k, nu) on the usable
@@ -340,9 +380,7 @@ def smooth_on_usable(domain: VoxelDomain, values, sigma=1.0):
     import scipy.sparse as sp
 
     usable = domain.usable
-    ijk = np.argwhere(usable)
-    order = np.full(usable.shape, -1, dtype=np.int64)
-    order[tuple(ijk.T)] = np.arange(ijk.shape[0])
+    ijk, order = compact_index(usable)
     rows, cols, weights = [], [], []
     for offset in np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]):
         nb = ijk + offset

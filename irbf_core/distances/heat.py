@@ -13,15 +13,14 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
-from .grid import UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, source_voxels
+from .grid import (UNREACHABLE, DetourDistance, compact_index, grid_with_at_most, make_domain,
+                   source_voxels)
 
 
 def _axis_edges(domain):
     """Edges (i, j, axis) between 6-neighbour usable voxels, as compact usable indices."""
     usable = domain.usable
-    order = np.full(usable.shape, -1, dtype=np.int64)
-    ijk = np.argwhere(usable)
-    order[tuple(ijk.T)] = np.arange(ijk.shape[0])
+    ijk, order = compact_index(usable)
     I, J, A = [], [], []
     for axis in range(3):
         step = np.zeros(3, dtype=np.int64)

@@ -20,7 +20,7 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 
 from .euclidean import pairwise_distances
-from .grid import UNREACHABLE, grid_with_at_most, make_domain
+from .grid import UNREACHABLE, VoxelDomain, grid_with_at_most, make_domain
 
 _EPS = 1e-9
 
@@ -231,3 +231,19 @@ class MVCDistance:
         """Distances (n, m) from every centre to ``points`` (n, 3)."""
         return pairwise_distances(self.domain.sample(self.fields, points, grow=False),
                                   self.center_embedding)
+
+    def to_arrays(self):
+        """The distance as a dict of arrays (for the cache; the reduced boundary is not kept)."""
+        return {"centers": self.centers, "fields": self.fields,
+                "center_embedding": self.center_embedding, **self.domain.to_arrays()}
+
+    @classmethod
+    def from_arrays(cls, arrays, surface=None):
+        """Inverse of :meth:`to_arrays`; ``surface`` as for the grid methods."""
+        obj = cls.__new__(cls)
+        obj.centers = np.asarray(arrays["centers"], dtype=np.float64)
+        obj.domain = VoxelDomain.from_arrays(arrays, surface)
+        obj.fields = np.asarray(arrays["fields"])
+        obj.center_embedding = np.asarray(arrays["center_embedding"], dtype=np.float64)
+        obj.boundary = None
+        return obj

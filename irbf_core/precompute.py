@@ -1,0 +1,238 @@
+"""The precomputation of a shape, as one value: interior, spheres, centres, interior distances.
+
+    pre = precompute(V, F, params)                 # or precompute_cached(..., cache=True)
+    basis = build_basis(pre, params)               # irbf_core.basis
+
+Everything here depends only on the mesh and :data:`~irbf_core.params.IRBFParams.PRECOMPUTE_KEYS`
+(plus a density for adaptive sampling), so it is what the on-disk cache stores.
+"""
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .distances import distance_from_arrays, make_interior_distance
+from .frame import UnitFrame
+from .progress import Progress
+from .proxy import Proxy, build_proxy
+from .rigidity import structure_points
+from .sampling import sample_centers
+from .spheres import Spheres, fill_spheres
+from .volume import InteriorGrid, vertex_normals, voxelize_interior
+
+#: Rows per chunk when the per-vertex distances are evaluated (bounds the float64 temporaries).
+CHUNK = 65536
+#: Farthest point sampling looks at most at this many vertices (a seeded random subset beyond):
+#: 150 centres from 200k candidates are as well spread as from millions, at a tenth the cost.
+FPS_CANDIDATES = 200_000
+#: The stages of :func:`precompute` with their relative cost, for one progress bar.
+STAGES = [("volume", 2), ("spheres", 2), ("centers", 1), ("distances", 4), ("basis", 1)]
+
+
+@dataclass
+class Precomputation:
+    """What a shape needs before any solve, in the unit frame (bounding-box diagonal 1).
+
+    Attributes
+    ----------
+    frame : UnitFrame
+        The user's frame to the unit frame.
+    Vn : (n, 3) float64 array
+        Rest vertices in the unit frame.
+    F : (f, 3) int64 array
+    grid : InteriorGrid
+    spheres : Spheres
+    centers : (m, 3) float64 array
+        IRBF centres.
+    distance : callable
+        The interior distance, ``distance(points (k, 3)) -> (k, m)``.
+    D_plus, D_minus : (nb, 3, m) float64 arrays
+        Distances from the centres to the diameters' end points ``s_b ± r_b u_i``, rounded to
+        float32 precision (a cached open then gives the same pose bit for bit).
+    D_vertices : (n, m) float32 array
+        Distances to every vertex; (0, m) when the display goes through a proxy (the proxies'
+        rows come from ``distance`` itself, in float64, since they are differenced).
+    proxy : Proxy or None
+    timings : dict
+        Seconds per stage (or ``cache_load``).
+    cache_hit : bool
+    """
+
+    frame: UnitFrame
+    Vn: np.ndarray
+    F: np.ndarray
+    grid: InteriorGrid
+    spheres: Spheres
+    centers: np.ndarray
+    distance: object
+    D_plus: np.ndarray
+    D_minus: np.ndarray
+    D_vertices: np.ndarray
+    proxy: Proxy = None
+    timings: dict = field(default_factory=dict)
+    cache_hit: bool = False
+
+    @property
+    def m(self):
+        """Number of IRBF centres."""
+        return self.centers.shape[0]
+
+    def structure_points(self):
+        """End points ``(plus, minus)``, each (nb, 3, 3), of the spheres' diameters."""
+        return structure_points(self.spheres.centers, self.spheres.radii)
+
+    def to_arrays(self):
+        """The precomputation as a dict of plain arrays (the cache entry)."""
+        arrays = {**self.grid.to_arrays(),
+                  "sphere_centers": self.spheres.centers, "sphere_radii": self.spheres.radii,
+                  "centers": self.centers,
+                  "D_plus": self.D_plus.astype(np.float32), "D_minus": self.D_minus.astype(np.float32),
+                  "D_vertices": self.D_vertices.astype(np.float32, copy=False)}
+        arrays.update({"distance/" + k: v for k, v in self.distance.to_arrays().items()})
+        if self.proxy is not None:
+            arrays.update(self.proxy.to_arrays())
+        return arrays
+
+    @staticmethod
+    def from_arrays(arrays, V, F, distance):
+        """Inverse of :meth:`to_arrays` for the mesh (V, F) in the user's frame and the
+        distance method ``distance``; raises KeyError, ValueError or IndexError when the arrays
+        do not fit this mesh."""
+        frame = UnitFrame.of(V)
+        Vn = frame.to_unit(V)
+        a = arrays
+        proxy = Proxy.from_arrays(a) if "proxy_ids" in a else None
+        if proxy is not None and proxy.nearest.shape[0] != V.shape[0]:
+            raise ValueError("the cached proxy is for another vertex count")
+        if a["D_vertices"].shape[0] != (V.shape[0] if proxy is None else 0):
+            raise ValueError("the cached distances are for another vertex count")
+        dist = distance_from_arrays(
+            distance, {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")},
+            surface=(Vn, F))
+        return Precomputation(
+            frame=frame, Vn=Vn, F=F, grid=InteriorGrid.from_arrays(a),
+            spheres=Spheres(a["sphere_centers"], a["sphere_radii"]), centers=a["centers"],
+            distance=dist, D_plus=a["D_plus"].astype(np.float64),
+            D_minus=a["D_minus"].astype(np.float64),
+            D_vertices=a["D_vertices"].astype(np.float32, copy=False), proxy=proxy, cache_hit=True)
+
+
+def uses_proxy(n_vertices, params):
+    """Whether a mesh of ``n_vertices`` is displayed through a proxy with these settings."""
+    return 0 < params.proxy_threshold < n_vertices and params.proxy_size < n_vertices
+
+
+def precompute(V, F, params, progress=None, density=None):
+    """Fill the shape with spheres, sample the centres and compute the interior distances.
+
+    Parameters
+    ----------
+    V : (n, 3) float64 array
+        Vertices in the user's frame (a validated mesh).
+    F : (f, 3) int64 array
+    params : IRBFParams
+    progress : Progress, callable or None
+        ``progress(fraction, stage)``; returning False cancels (raises Cancelled).
+    density : (n,) float array or None
+        Per-vertex centre density for ``sampling="adaptive"``.
+
+    Returns
+    -------
+    Precomputation
+    """
+    progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
+    p = params
+    clock = time.perf_counter
+    timings = {}
+    frame = UnitFrame.of(V)
+    Vn = frame.to_unit(V)
+
+    t = clock()
+    progress.report("volume", 0.0)
+    grid = voxelize_interior(Vn, F, resolution=p.grid_resolution)
+    timings["volume"] = clock() - t
+
+    t = clock()
+    progress.report("spheres", 0.0)
+    spheres = fill_spheres(grid, Vn, F, method=p.sphere_method, radius_factor=p.radius_factor,
+                           max_overlap=p.max_overlap, min_radius=p.min_sphere_radius,
+                           max_spheres=p.max_spheres)
+    timings["spheres"] = clock() - t
+
+    t = clock()
+    progress.report("centers", 0.0)
+    centers = sample_centers(Vn, F, p.n_centers, p.sampling, density=density, seed=p.seed,
+                             max_candidates=FPS_CANDIDATES)
+    timings["centers"] = clock() - t
+
+    t = clock()
+    progress.report("distances", 0.0)
+    distance = make_interior_distance(p.distance, Vn, F, centers, grid=grid,
+                                      progress=progress.sub("distances"))
+    plus, minus = structure_points(spheres.centers, spheres.radii)
+    # One evaluation for both ends of every diameter (and below, for the vertices in chunks):
+    # a grid method's sampling near slits builds a winding-number tree per call.
+    D_ends = distance(np.vstack([plus.reshape(-1, 3), minus.reshape(-1, 3)]))
+    half = plus.shape[0] * 3
+    D_plus, D_minus = (D.reshape(-1, 3, D.shape[1]).astype(np.float32).astype(np.float64)
+                       for D in (D_ends[:half], D_ends[half:]))
+    proxy = None
+    if uses_proxy(Vn.shape[0], p):
+        proxy = build_proxy(Vn, vertex_normals(Vn, F), p.proxy_size, F)
+    n_rows = Vn.shape[0] if proxy is None else 0
+    D_vertices = np.empty((n_rows, centers.shape[0]), dtype=np.float32)
+    for s in range(0, n_rows, CHUNK):
+        D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK])
+    timings["distances"] = clock() - t
+    return Precomputation(frame=frame, Vn=Vn, F=F, grid=grid, spheres=spheres, centers=centers,
+                          distance=distance, D_plus=D_plus, D_minus=D_minus,
+                          D_vertices=D_vertices, proxy=proxy, timings=timings)
+
+
+def precompute_key(V, F, params, density=None):
+    """The cache key of the precomputation of (V, F) with ``params`` (and a density)."""
+    from .cache import cache_key
+
+    extra = None if density is None else hashlib.sha256(
+        np.asarray(density, dtype=np.float64).tobytes()).hexdigest()
+    return cache_key(V, F, {**params.precompute_settings(), "density": extra})
+
+
+def precompute_cached(V, F, params, progress=None, density=None, cache=True):
+    """:func:`precompute`, through the on-disk cache.
+
+    Parameters
+    ----------
+    cache : bool or path
+        ``True``: the platform's cache folder (or ``$IRBF_CACHE_DIR``); a path: that folder;
+        ``False``: no cache.
+
+    Returns
+    -------
+    Precomputation
+        With ``cache_hit`` True when it came from the cache.
+    """
+    from .cache import load_entry, save_entry
+
+    progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
+    if not cache:
+        return precompute(V, F, params, progress, density)
+    folder = None if cache is True else cache
+    t = time.perf_counter()
+    key = precompute_key(V, F, params, density)
+    arrays = load_entry(key, folder)
+    if arrays is not None:
+        try:
+            pre = Precomputation.from_arrays(arrays, V, F, params.distance)
+            pre.timings = {"cache_load": time.perf_counter() - t}
+            return pre
+        except (KeyError, ValueError, IndexError):
+            pass  # an entry of another layout: computed again and replaced
+    pre = precompute(V, F, params, progress, density)
+    t = time.perf_counter()
+    save_entry(key, pre.to_arrays(), folder)
+    pre.timings["cache_save"] = time.perf_counter() - t
+    return pre
