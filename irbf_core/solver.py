@@ -335,6 +335,43 @@ def _local(data, targets, soft, Y, quaternions):
     return rotated.reshape(-1, 3), e
 
 
+class AndersonHistory:
+    """Anderson acceleration (type II) of a fixed-point map ``Y -> g(Y)`` (Peng et al. 2018):
+    the last ``depth`` differences of the residuals ``f = g(Y) - Y`` and of the images ``g``.
+
+    :meth:`extrapolate` returns the accelerated point, or None while there is no history (or
+    the least-squares problem is singular); the caller decides whether to take it.
+    """
+
+    def __init__(self, depth=5):
+        self.depth = int(depth)
+        self.dF, self.dG = [], []
+        self.f_prev = self.g_prev = None
+
+    def extrapolate(self, g, f):
+        """Record the image ``g`` (k,) and residual ``f`` (k,) of this step; the accelerated
+        point (k,) or None."""
+        if self.f_prev is not None and self.depth:
+            self.dF.append(f - self.f_prev)
+            self.dG.append(g - self.g_prev)
+            if len(self.dF) > self.depth:
+                self.dF.pop(0)
+                self.dG.pop(0)
+        self.f_prev, self.g_prev = f, g
+        if not self.dF:
+            return None
+        F_ = np.array(self.dF)  # (k, 3K)
+        gram = F_ @ F_.T
+        gram.flat[::gram.shape[0] + 1] += 1e-12 * (gram.trace() + 1e-300)
+        try:
+            theta = np.linalg.solve(gram, F_ @ f)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.isfinite(theta).all():
+            return None
+        return g - theta @ np.array(self.dG)
+
+
 def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None,
                  anderson=5, seed_rotations=False):
     """Run local/global iterations from ``X0``.
@@ -392,35 +429,19 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
         Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
     rotated, e = _local(data, targets, soft, Y, quaternions)
-    dF, dG = [], []  # the last ``anderson`` differences of f = g(Y) - Y and of g(Y)
-    f_prev = g_prev = None
+    history = AndersonHistory(anderson)
     for _ in range(int(iterations)):
         g = _global_step(data, data.GtW @ rotated.astype(np.float32) + rhs0, Q).reshape(-1)
-        f = g - Y.reshape(-1)
-        if f_prev is not None and anderson:
-            dF.append(f - f_prev)
-            dG.append(g - g_prev)
-            if len(dF) > anderson:
-                dF.pop(0)
-                dG.pop(0)
-        f_prev, g_prev = f, g
+        Y_acc = history.extrapolate(g, g - Y.reshape(-1))
         accepted = False
-        if dF:
-            F_ = np.array(dF)  # (k, 3K)
-            gram = F_ @ F_.T
-            gram.flat[::gram.shape[0] + 1] += 1e-12 * (gram.trace() + 1e-300)
-            try:
-                theta = np.linalg.solve(gram, F_ @ f)
-            except np.linalg.LinAlgError:
-                theta = None
-            if theta is not None and np.isfinite(theta).all():
-                Y_acc = (g - theta @ np.array(dG)).reshape(Y.shape)
-                q_try = quaternions.copy()
-                rotated_acc, e_acc = _local(data, targets, soft, Y_acc, q_try)
-                if e_acc < e:
-                    Y, rotated, e = Y_acc, rotated_acc, e_acc
-                    quaternions[:] = q_try
-                    accepted = True
+        if Y_acc is not None:
+            Y_acc = Y_acc.reshape(Y.shape)
+            q_try = quaternions.copy()
+            rotated_acc, e_acc = _local(data, targets, soft, Y_acc, q_try)
+            if e_acc < e:  # the safeguard: an accelerated step must lower the energy
+                Y, rotated, e = Y_acc, rotated_acc, e_acc
+                quaternions[:] = q_try
+                accepted = True
         if not accepted:
             Y = g.reshape(Y.shape)
             rotated, e = _local(data, targets, soft, Y, quaternions)
