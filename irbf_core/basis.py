@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import IRBFError
+
 AFFINE_ROWS = 4
 
 
@@ -46,7 +48,7 @@ def rbf_kernel(r, h, kernel="gaussian"):
         return inverse_multiquadric(r, h)
     if kernel == "gaussian":
         return gaussian(r, h)
-    raise ValueError(f"unknown kernel '{kernel}' (use one of: {', '.join(KERNELS)})")
+    raise IRBFError(f"unknown kernel '{kernel}' (use one of: {', '.join(KERNELS)})")
 
 
 def normalized_rbf(D, h, dtype=np.float64, kernel="gaussian"):

@@ -35,8 +35,8 @@ def _progress_printer(stream):
 
 
 def _build_parser():
-    from .params import IRBFParams
     from .distances import DISTANCE_METHODS
+    from .params import IRBFParams
 
     defaults = IRBFParams()
     ap = argparse.ArgumentParser(prog="irbf", description="Cage-free ARAP posing with Interior RBF.")
@@ -64,10 +64,10 @@ def _build_parser():
 
 def cmd_pose(args):
     from .deformer import Deformer
-    from .params import IRBFParams
     from .handles import load_pose_json, load_sel_def
     from .mesh_io import load_mesh, save_mesh
     from .metrics import boundary_edge_count, max_constraint_error, volume_ratio
+    from .params import IRBFParams
 
     if bool(args.handles) == bool(args.sel or args.def_):
         raise IRBFError("give either --handles POSE.json or both --sel and --def")

@@ -27,7 +27,8 @@ from .errors import IRBFError
 from .handles import check_handles
 from .mesh_io import validate_mesh
 from .params import STAGES, IRBFParams, invalidated_stage
-from .precompute import CHUNK, STAGES as PRECOMPUTE_STAGES, precompute_cached
+from .precompute import CHUNK, precompute_cached
+from .precompute import STAGES as PRECOMPUTE_STAGES
 from .progress import Progress
 from .proxy import display_positions
 from .rigidity import octahedron_weights

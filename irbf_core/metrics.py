@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .topology import boundary_edge_count, unique_edges  # noqa: F401  (the report's measures)
+
 
 def signed_volume(V, F):
     """Enclosed volume of a triangle mesh by the divergence theorem (sign from orientation)."""
@@ -28,21 +30,6 @@ def max_constraint_error(V_rest, V_posed, handles):
         err = np.linalg.norm(np.asarray(V_posed)[h.vertices] - h.targets(V_rest), axis=1)
         worst = max(worst, float(err.max()))
     return worst / bounding_box_diagonal(V_rest)
-
-
-def boundary_edge_count(F):
-    """Number of edges used by exactly one triangle (0 for a closed surface)."""
-    F = np.asarray(F)
-    edges = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
-    return int(np.sum(counts == 1))
-
-
-def unique_edges(F):
-    """Undirected edges (e, 2) int64 of a triangle mesh, each once, sorted by (i, j)."""
-    F = np.asarray(F, dtype=np.int64)
-    E = np.sort(np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
-    return np.unique(E, axis=0)
 
 
 def edge_stretch(V_rest, V_posed, edges):

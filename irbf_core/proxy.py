@@ -24,6 +24,8 @@ import numba
 import numpy as np
 import scipy.spatial
 
+from .topology import connected_parts
+
 #: Nearest proxies examined per vertex for one on the same side of the surface.
 CANDIDATES = 16
 #: A proxy is usable for a vertex when their normals make less than ~70 degrees ...
@@ -148,17 +150,6 @@ def build_proxy(V, normals, count, F=None):
     nearest = nearest_facing_proxy(V, normals, ids, parts)
     offsets = (V - V[ids[nearest]]).astype(np.float32)
     return Proxy(ids, nearest, offsets)
-
-
-def connected_parts(n, F):
-    """Label (n,) int of the connected part of every vertex through the faces ``F``."""
-    import scipy.sparse
-    import scipy.sparse.csgraph
-
-    F = np.asarray(F, dtype=np.int64)
-    edges = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    A = scipy.sparse.coo_matrix((np.ones(edges.shape[0]), (edges[:, 0], edges[:, 1])), shape=(n, n))
-    return scipy.sparse.csgraph.connected_components(A, directed=False)[1]
 
 
 def jacobian_points(Q, step=JACOBIAN_STEP):

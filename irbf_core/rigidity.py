@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import IRBFError
+
 STRUCTURES = ("diameters", "octahedron")
 
 
@@ -55,7 +57,7 @@ def structure_edges(structure="diameters"):
     edge ``(a, b)`` runs from point b to point a. The three diameters come first.
     """
     if structure not in STRUCTURES:
-        raise ValueError(f"unknown structure '{structure}' (use one of: {', '.join(STRUCTURES)})")
+        raise IRBFError(f"unknown structure '{structure}' (use one of: {', '.join(STRUCTURES)})")
     edges = [(i, 3 + i) for i in range(3)]
     if structure == "octahedron":
         for i in range(3):

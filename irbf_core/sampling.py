@@ -90,13 +90,9 @@ def sample_centers(V, F, m, method="fps", density=None, seed=0, max_candidates=N
             raise IRBFError("adaptive density must be one positive finite value per vertex")
         return V[candidates[farthest_point_sampling(V[candidates], m, density=density[candidates])]]
     if method == "random":
-        rng = np.random.default_rng(seed)
-        e1 = V[F[:, 1]] - V[F[:, 0]]
-        e2 = V[F[:, 2]] - V[F[:, 0]]
-        area = 0.5 * np.linalg.norm(np.cross(e1, e2), axis=1)
-        face = rng.choice(F.shape[0], size=m, p=area / area.sum())
-        u, v = rng.random((2, m))
-        flip = u + v > 1
-        u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-        return V[F[face, 0]] + u[:, None] * e1[face] + v[:, None] * e2[face]
+        import igl
+
+        _, _, X = igl.random_points_on_mesh(m, V, np.ascontiguousarray(F, dtype=np.int64),
+                                            seed=int(seed))
+        return np.asarray(X, dtype=np.float64)
     raise IRBFError(f"unknown sampling method '{method}' (use one of: {', '.join(SAMPLING_METHODS)})")

@@ -106,10 +106,11 @@ def unsigned_distance(V, F, Q, upper_bound=np.inf):
 
 
 def surface_area(V, F):
-    """Total triangle area of (V, F)."""
-    e1 = V[F[:, 1]] - V[F[:, 0]]
-    e2 = V[F[:, 2]] - V[F[:, 0]]
-    return 0.5 * float(np.linalg.norm(np.cross(e1, e2), axis=1).sum())
+    """Total triangle area of (V, F) (libigl's ``doublearea``)."""
+    import igl
+
+    return 0.5 * float(igl.doublearea(np.ascontiguousarray(V, dtype=np.float64),
+                                      np.ascontiguousarray(F, dtype=np.int64)).sum())
 
 
 def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio=0.5):
@@ -161,10 +162,9 @@ def vertex_normals(V, F):
     Orientation follows the faces; it only has to be consistent within a part (the proxy
     transfer compares normals of nearby vertices).
     """
-    V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64)
-    face_normals = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])  # 2 x area
-    N = np.stack([np.bincount(F.ravel(), np.repeat(face_normals[:, c], 3), minlength=V.shape[0])
-                  for c in range(3)], axis=1)
-    length = np.linalg.norm(N, axis=1, keepdims=True)
-    return np.divide(N, length, out=np.zeros_like(N), where=length > 0)
+    import igl
+
+    N = igl.per_vertex_normals(np.ascontiguousarray(V, dtype=np.float64),
+                               np.ascontiguousarray(F, dtype=np.int64),
+                               igl.PER_VERTEX_NORMALS_WEIGHTING_TYPE_AREA)
+    return np.where(np.isfinite(N), N, 0.0)  # libigl leaves NaN where no face meets

@@ -7,8 +7,6 @@ methods are listed in :data:`DISTANCE_METHODS`.
 """
 from __future__ import annotations
 
-import numpy as np
-
 from ..errors import IRBFError
 from .euclidean import EuclideanDistance
 from .fmm import FMMDistance

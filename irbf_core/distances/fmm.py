@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import IRBFError
 from .grid import UNREACHABLE, DetourDistance, make_domain, source_voxels
 
 
@@ -91,7 +92,7 @@ class FMMDistance(DetourDistance):
 
     def __init__(self, V, F, centers, grid=None, progress=None, order=2):
         if grid is None:
-            raise ValueError("fmm needs the interior grid")
+            raise IRBFError("fmm needs the interior grid")
         self.centers = np.asarray(centers, dtype=np.float64)
         domain = make_domain(grid, V, F)
         values, sources = fmm_grid_distances(domain, self.centers, order, progress)

@@ -79,7 +79,7 @@ def slit_barriers(grid: InteriorGrid, V, F, samples=3):
     # so the distances of its two ends to the surface add up to at most its length: only such
     # pairs are tested (distances capped at 2 reach only keep more pairs, never fewer). An open
     # surface's winding number also drops near its holes, away from any triangle: test all.
-    from ..metrics import boundary_edge_count
+    from ..topology import boundary_edge_count
 
     closed = boundary_edge_count(F) == 0
     to_surface = np.full(inside.shape, np.inf)

@@ -13,8 +13,15 @@ import scipy.sparse as sp
 from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
-from .grid import (UNREACHABLE, DetourDistance, compact_index, grid_with_at_most, make_domain,
-                   source_voxels)
+from ..errors import IRBFError
+from .grid import (
+    UNREACHABLE,
+    DetourDistance,
+    compact_index,
+    grid_with_at_most,
+    make_domain,
+    source_voxels,
+)
 
 
 def _axis_edges(domain):
@@ -200,7 +207,7 @@ class HeatDistance(DetourDistance):
     def __init__(self, V, F, centers, grid=None, progress=None, time_factor=0.5,
                  max_voxels=20000):
         if grid is None:
-            raise ValueError("heat needs the interior grid")
+            raise IRBFError("heat needs the interior grid")
         grid = grid_with_at_most(grid, V, F, max_voxels)
         self.centers = np.asarray(centers, dtype=np.float64)
         domain = make_domain(grid, V, F)

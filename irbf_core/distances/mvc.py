@@ -19,6 +19,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
+from ..errors import IRBFError
+from ..topology import connected_parts
 from .euclidean import pairwise_distances
 from .grid import UNREACHABLE, VoxelDomain, grid_with_at_most, make_domain
 
@@ -167,7 +169,7 @@ class MVCDistance:
     def __init__(self, V, F, centers, grid=None, progress=None, boundary_faces=1500,
                  max_voxels=6000):
         if grid is None:
-            raise ValueError("mvc needs the interior grid")
+            raise IRBFError("mvc needs the interior grid")
         # MVC cost grows with voxels x boundary faces: a coarser grid of its own.
         grid = grid_with_at_most(grid, V, F, max_voxels)
         self.domain = d = make_domain(grid, V, F)
@@ -176,9 +178,8 @@ class MVCDistance:
             progress(0.05)
         # Parts of the reduced boundary: each part is embedded on its own, and parts are set
         # UNREACHABLE apart along extra axes.
-        n_parts, part_of_vertex = csgraph.connected_components(
-            sp.csr_matrix((np.ones(BF.size), (np.repeat(BF[:, 0], 3), BF.reshape(-1))),
-                          shape=(BV.shape[0],) * 2), directed=False)
+        part_of_vertex = connected_parts(BV.shape[0], BF)
+        n_parts = int(part_of_vertex.max()) + 1
         D = visibility_distances(BV, BF)
         if progress is not None:
             progress(0.25)
