@@ -171,3 +171,114 @@ def tuning_fork(gap=0.02, subdivisions=3):
     prong = 0.25
     return u_shape(width=2 * prong + gap, height=1.6, prong=prong, base=0.25, depth=0.25,
                    subdivisions=subdivisions)
+
+
+def _decimated(V, F, faces):
+    """(V, F) decimated to about ``faces`` triangles when it has more (libigl's decimate)."""
+    import igl
+
+    if F.shape[0] <= faces:
+        return V, F
+    U, G = igl.decimate(V, F, int(faces))[:2]
+    return np.asarray(U, dtype=np.float64), np.asarray(G, dtype=np.int64)
+
+
+def _implicit_at_feature(sdf, lo, hi, feature, faces):
+    """Marching cubes fine enough for the thinnest feature (``feature``: a radius; three
+    samples across it), then decimated to about ``faces`` triangles."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    resolution = int(np.clip(np.ceil(float((hi - lo).max()) / (feature / 1.5)), 64, 220))
+    return _decimated(*implicit_mesh(sdf, lo, hi, resolution), faces)
+
+
+def quadruped(seed=0, faces=20_000):
+    """A four-legged animal with a tail, a neck and a head, and sometimes horns or ears, drawn
+    from ``seed``: legs and tail from thick to much thinner than the body (z up, +x forward).
+
+    Shapes of the family differ in proportions, leg thickness and length, the tail's length and
+    curl, and the head; they stand in for the quadrupeds a user brings. Returns (V, F).
+    """
+    rng = np.random.default_rng(seed)
+    body = np.array([rng.uniform(0.8, 1.3), rng.uniform(0.35, 0.55), rng.uniform(0.3, 0.45)])
+    height = rng.uniform(0.6, 1.2)          # leg length
+    leg = rng.uniform(0.04, 0.12)           # leg radius
+    center = np.array([0.0, 0.0, height + 0.6 * body[2]])
+    spread = np.array([0.75 * body[0], 0.6 * body[1]])
+    capsules = []
+    for sx in (1, -1):
+        for sy in (1, -1):
+            top = center + [sx * spread[0], sy * spread[1], -0.3 * body[2]]
+            knee = top + [sx * rng.uniform(-0.1, 0.15), sy * rng.uniform(0.0, 0.08), -0.55 * height]
+            foot = np.array([knee[0] + sx * rng.uniform(-0.1, 0.1), knee[1], 0.0 + leg])
+            r = leg * rng.uniform(0.9, 1.1)
+            capsules += [(top, knee, 1.2 * r), (knee, foot, r)]
+    tail_r = rng.uniform(0.025, 0.07)
+    base = center + [-0.95 * body[0], 0, 0.2 * body[2]]
+    curl = rng.uniform(-0.6, 0.6)
+    previous = base
+    for k in range(1, 4):
+        direction = np.array([-np.cos(curl * k), 0.0, 0.3 + np.sin(curl * k)])
+        nxt = previous + rng.uniform(0.2, 0.35) * direction / np.linalg.norm(direction)
+        capsules.append((previous, nxt, tail_r * (1.0 - 0.2 * k)))
+        previous = nxt
+    neck_top = center + [body[0] * 1.05, 0, body[2] + rng.uniform(0.2, 0.5)]
+    neck_r = rng.uniform(0.1, 0.2)
+    capsules.append((center + [0.7 * body[0], 0, 0.3 * body[2]], neck_top, neck_r))
+    head_r = rng.uniform(0.18, 0.3)
+    head = neck_top + [0.6 * head_r, 0, 0.3 * head_r]
+    snout = head + [rng.uniform(0.2, 0.4), 0, -0.1]
+    capsules.append((head, snout, 0.55 * head_r))
+    horns = []
+    if rng.random() < 0.6:
+        horn_r = rng.uniform(0.02, 0.05)
+        for sy in (1, -1):
+            a = head + [0.0, sy * 0.6 * head_r, 0.6 * head_r]
+            b = a + [-rng.uniform(0.05, 0.2), sy * rng.uniform(0.05, 0.2), rng.uniform(0.15, 0.35)]
+            horns.append((a, b, horn_r))
+    thinnest = min(r for _, _, r in capsules + horns)
+
+    def sdf(X):
+        d = np.linalg.norm((X - center) / body, axis=1) * body.min() - body.min()
+        for a, b, r in capsules + horns:
+            d = _smooth_union(d, _capsule_sdf(X, np.asarray(a), np.asarray(b), r), 0.6 * r)
+        return _smooth_union(d, np.linalg.norm(X - head, axis=1) - head_r, 0.1)
+
+    P = np.array([p for a, b, r in capsules + horns for p in (a, b)] + [center, head])
+    lo, hi = P.min(axis=0) - 0.5, P.max(axis=0) + 0.5
+    lo[2] = -0.1
+    return _implicit_at_feature(sdf, lo, hi, thinnest, faces)
+
+
+def open_head(seed=0, faces=15_000):
+    """A head on a neck cut open at the bottom (an open surface, like a scanned bust): a skull,
+    a jaw, a nose, ears and sometimes a long thin feature (a horn or an antenna), from ``seed``.
+    Returns (V, F) with a boundary loop where the neck is cut.
+    """
+    rng = np.random.default_rng(seed)
+    skull = np.array([rng.uniform(0.45, 0.6), rng.uniform(0.4, 0.5), rng.uniform(0.5, 0.65)])
+    parts = [(np.array([0.0, 0.0, -0.9]), np.array([0.0, 0.0, -0.3]), rng.uniform(0.2, 0.3))]  # neck
+    jaw = np.array([0.25, 0.0, -0.35])
+    parts.append((jaw, jaw + [0.3, 0.0, -0.05], rng.uniform(0.15, 0.22)))
+    parts.append((np.array([0.4, 0.0, 0.0]), np.array([0.62, 0.0, -0.08]), rng.uniform(0.05, 0.09)))  # nose
+    ear_r = rng.uniform(0.03, 0.08)
+    for sy in (1, -1):
+        a = np.array([0.0, sy * 0.9 * skull[1], 0.1])
+        parts.append((a, a + [-0.1, sy * rng.uniform(0.15, 0.3), rng.uniform(0.1, 0.3)], ear_r))
+    if rng.random() < 0.5:
+        a = np.array([0.1, 0.0, 0.9 * skull[2]])
+        parts.append((a, a + [rng.uniform(-0.2, 0.2), 0.0, rng.uniform(0.3, 0.6)], rng.uniform(0.025, 0.05)))
+    thinnest = min(r for _, _, r in parts)
+
+    def sdf(X):
+        d = np.linalg.norm(X / skull, axis=1) * skull.min() - skull.min()
+        for a, b, r in parts:
+            d = _smooth_union(d, _capsule_sdf(X, a, b, r), 0.5 * r)
+        return d
+
+    V, F = _implicit_at_feature(sdf, [-1.0, -1.0, -0.8], [1.0, 1.0, 1.5], thinnest, 3 * faces)
+    keep = V[F].min(axis=1)[:, 2] > -0.7  # cut the neck open
+    F = F[keep]
+    used = np.unique(F)
+    remap = np.full(V.shape[0], -1)
+    remap[used] = np.arange(used.size)
+    return _decimated(V[used], remap[F], faces)

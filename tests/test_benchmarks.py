@@ -14,7 +14,7 @@ import sys
 sys.path.insert(0, {bench!r})
 import numpy as np
 from pathlib import Path
-from survey import render
+from _render import render
 V, F = np.load({mesh!r})["V"], np.load({mesh!r})["F"]
 wide = V * [2.0, 1.0, 1.0]
 render(Path({out!r}), [("source", V), ("wide", wide), ("small", 0.5 * V)], F, (0.0, 1.0, -0.1))
