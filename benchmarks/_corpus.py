@@ -105,7 +105,10 @@ def _arap(V, F_or_T, handles, iterations, energy=None):
     if energy is not None:
         data.energy = energy
     t = time.perf_counter()
-    igl.arap_precomputation(V, F_or_T, 3, b, data)
+    try:
+        igl.arap_precomputation(V, F_or_T, 3, b, data)
+    except RuntimeError:  # a part without constraints leaves libigl's system singular
+        return None
     pre = time.perf_counter() - t
     t = time.perf_counter()
     U = igl.arap_solve(bc, data, V.copy())
@@ -113,7 +116,8 @@ def _arap(V, F_or_T, handles, iterations, energy=None):
 
 
 def arap_surface(V, F, handles, iterations=100):
-    """libigl's ARAP on the surface, started from rest: (U, precompute s, solve s)."""
+    """libigl's ARAP on the surface, started from rest: (U, precompute s, solve s), or None
+    when libigl cannot solve it (a part with no constraint)."""
     return _arap(V, np.ascontiguousarray(F, dtype=np.int64), handles, iterations)
 
 
@@ -142,7 +146,10 @@ def arap_tets(V, F, handles, iterations=100, tets=None):
     if tets is None:
         return None
     TV, TT = tets
-    U, pre, solve = _arap(TV, TT, handles, iterations, energy=igl.ARAP_ENERGY_TYPE_ELEMENTS)
+    result = _arap(TV, TT, handles, iterations, energy=igl.ARAP_ENERGY_TYPE_ELEMENTS)
+    if result is None:
+        return None
+    U, pre, solve = result
     return U[:V.shape[0]], pre, solve
 
 

@@ -99,11 +99,12 @@ def main():
         figure_rows, titles = [], []
         for pose_name, handles in poses:
             runs = []
-            U, pre, solve = arap_surface(V, F, handles, args.arap_iterations)
-            runs.append(("ARAP surf", U, pre, solve))
-            if tets is not None:
-                U, pre, solve = arap_tets(V, F, handles, args.arap_iterations, tets)
-                runs.append(("ARAP tets", U, pre, solve))
+            surface = arap_surface(V, F, handles, args.arap_iterations)
+            if surface is not None:
+                runs.append(("ARAP surf", *surface))
+            volume = arap_tets(V, F, handles, args.arap_iterations, tets) if tets is not None else None
+            if volume is not None:
+                runs.append(("ARAP tets", *volume))
             for method in methods:
                 d, pre = deformers[method]
                 U, solve = irbf_pose(d, handles, args.iterations)
@@ -136,13 +137,13 @@ def main():
 
             stem = name.replace("/", "_").replace(":", "-").rsplit(".", 1)[0]
             stack(Path(args.figures) / f"corpus_{stem}.png", figure_rows, titles)
-    if args.json:
-        path = Path(args.json)
-        if not path.is_absolute():
-            path = ROOT / path
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"settings": settings, "iterations": args.iterations,
-                                    "seed": args.seed, "rows": rows}, indent=1))
+        if args.json:  # after every mesh, so that a long run keeps what it measured
+            path = Path(args.json)
+            if not path.is_absolute():
+                path = ROOT / path
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps({"settings": settings, "iterations": args.iterations,
+                                        "seed": args.seed, "rows": rows}, indent=1))
     summarize(rows, methods)
 
 
@@ -158,7 +159,8 @@ def summarize(rows, methods):
         got = [(pair, runs) for pair, runs in by_pose.items() if method in runs]
         if not got:
             continue
-        ok_max = sum(runs[method]["max_edge_stretch"] <= max(4.0, 2.0 * runs["ARAP surf"]["max_edge_stretch"])
+        ok_max = sum(runs[method]["max_edge_stretch"] <= max(4.0, 2.0 * runs["ARAP surf"]["max_edge_stretch"]
+                                                             if "ARAP surf" in runs else 4.0)
                      for _, runs in got)
         ok_p = sum(runs[method]["p999_edge_stretch"] <= 2.0 for _, runs in got)
         worst = max(runs[method]["max_edge_stretch"] for _, runs in got)

@@ -1,6 +1,16 @@
-"""Part isolation on the tuning fork: how far the free prong follows when the other is posed.
+"""Part isolation: how far a part follows when the part across a thin slot is posed.
 
     python benchmarks/isolation.py [--distance fmm] [--settings "h=0.15" "lam=1e-5" ...]
+    python benchmarks/isolation.py --family N [--first K] [--methods fmm,heat,mvc] [--set k=v,...]
+
+With ``--family`` the shapes are N members of irbf_core.shapes.touching_parts (seeds K to
+K + N - 1: forks, jaws, fingers and bridged bars, slots of 0.3-2 voxels, some bent, all turned
+off the grid's axes). Each member's joint is anchored and one part's tip lifted out of the
+profile's plane; "leak" is the largest motion of the other part's tip over the lift, with the
+energy of that pose and of the pose with the other tip held ("held" > "energy": the leak is the
+model's minimum). Per method: every member, the median and the worst.
+
+Without ``--family``, the tuning fork:
 
 The fork of ``tests/test_distances.py`` (gap 1.2% of the diagonal): the base (z < 0.3) is
 anchored and the left prong's tip is lifted by 0.3 out of plane. "leak" is the largest motion
@@ -36,11 +46,62 @@ def parse(setting):
     return out
 
 
+def family_leak(V, F, info, params, iterations=200):
+    """(leak, energy, held energy) of a touching-parts member (see the module doc)."""
+    from irbf_core import Deformer, Handle
+
+    lift = np.eye(4)
+    lift[:3, 3] = info["lift"]
+    anchor, moved, other = info["anchor"], info["moved"], info["other"]
+    d = Deformer(V, F, params)
+    d.set_handles([Handle(anchor), Handle(moved, lift), Handle(other)])
+    d.solve(iterations)
+    held_X = d.X.copy()
+    d.set_handles([Handle(anchor), Handle(moved, lift)])
+    d.X = held_X
+    held = d.energy()
+    d.reset_pose()
+    d.solve(iterations)
+    leak = np.linalg.norm(d.vertices()[other] - V[other], axis=1).max() / np.linalg.norm(info["lift"])
+    return leak, d.energy(), held
+
+
+def family(args):
+    from irbf_core import IRBFParams
+    from irbf_core.shapes import touching_parts
+
+    settings = parse(args.set)
+    seeds = range(args.first, args.first + args.family)
+    members = [(seed, *touching_parts(seed)) for seed in seeds]
+    print(f"{'member':8s} {'kind':8s} {'slot vox':>8s} {'bent':>5s} " + " ".join(
+        f"{m + ' leak %':>12s} {'energy':>10s} {'held':>10s}" for m in args.methods.split(",")))
+    leaks = {m: [] for m in args.methods.split(",")}
+    for seed, V, F, info in members:
+        cells = []
+        for method in args.methods.split(","):
+            leak, e, held = family_leak(V, F, info, IRBFParams(distance=method, **settings))
+            leaks[method].append(leak)
+            cells.append(f"{100 * leak:12.1f} {e:10.3e} {held:10.3e}")
+        print(f"{seed:<8d} {info['kind']:8s} {info['slot_voxels']:8.2f} {str(info['bent']):>5s} "
+              + " ".join(cells), flush=True)
+    print()
+    for method, values in leaks.items():
+        v = 100 * np.array(values)
+        print(f"{method:10s} median {np.median(v):5.1f}%  worst {v.max():5.1f}%  "
+              f"members <= 3%: {int(np.sum(v <= 3))}/{v.size}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--distance", default="fmm")
     ap.add_argument("--settings", nargs="*", default=DEFAULT_SETTINGS)
+    ap.add_argument("--family", type=int, default=0, help="members of the touching-parts family")
+    ap.add_argument("--first", type=int, default=0, help="seed of the first member")
+    ap.add_argument("--methods", default="euclidean,fmm,heat,mvc")
+    ap.add_argument("--set", default="", help="IRBFParams for the family, key=value,...")
     args = ap.parse_args()
+    if args.family:
+        return family(args)
     import irbf_core.solver as solver
     from irbf_core import Deformer, Handle, IRBFParams
     from irbf_core.rotations import fit_rotations_svd

@@ -26,7 +26,8 @@ INVALIDATES = {
     "distance": "precompute", "n_centers": "precompute", "sampling": "precompute",
     "sphere_method": "precompute", "grid_resolution": "precompute",
     "radius_factor": "precompute", "max_overlap": "precompute",
-    "min_sphere_radius": "precompute", "max_spheres": "precompute", "seed": "precompute",
+    "min_sphere_radius": "precompute", "max_spheres": "precompute",
+    "sphere_coverage": "precompute", "seed": "precompute",
     "proxy_threshold": "precompute", "proxy_size": "precompute",
     "kernel": "basis", "h": "basis", "rank_tol": "basis",
     "rim_weight": "weights", "weight_power": "weights",
@@ -65,8 +66,9 @@ class IRBFParams:
     grid_resolution: int = 64
     radius_factor: float = 0.9
     max_overlap: float = 0.5
-    min_sphere_radius: float = 0.004
-    max_spheres: int = 200
+    min_sphere_radius: float = 0.0015
+    max_spheres: int = 20_000
+    sphere_coverage: float = 0.5
     kernel: str = "gaussian"
     rim_weight: float = 0.25
     h: float = 0.17
@@ -98,7 +100,7 @@ class IRBFParams:
             if getattr(self, name) not in allowed:
                 raise IRBFError(f"{name} '{getattr(self, name)}' is not one of: {', '.join(allowed)}")
         positive = ("n_centers", "grid_resolution", "radius_factor", "max_spheres", "h", "lam",
-                    "rank_tol", "constraint_weight")
+                    "rank_tol", "constraint_weight", "sphere_coverage")
         for name in positive:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):

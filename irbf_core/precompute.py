@@ -159,7 +159,7 @@ def precompute(V, F, params, progress=None, density=None):
     progress.report("spheres", 0.0)
     spheres = fill_spheres(grid, Vn, F, method=p.sphere_method, radius_factor=p.radius_factor,
                            max_overlap=p.max_overlap, min_radius=p.min_sphere_radius,
-                           max_spheres=p.max_spheres)
+                           max_spheres=p.max_spheres, coverage=p.sphere_coverage, seed=p.seed)
     timings["spheres"] = clock() - t
 
     t = clock()
@@ -171,7 +171,7 @@ def precompute(V, F, params, progress=None, density=None):
     t = clock()
     progress.report("distances", 0.0)
     distance = make_interior_distance(p.distance, Vn, F, centers, grid=grid,
-                                      progress=progress.sub("distances"))
+                                      progress=progress.sub("distances"), spheres=spheres)
     plus, minus = structure_points(spheres.centers, spheres.radii)
     # One evaluation for both ends of every diameter (and below, for the vertices in chunks):
     # a grid method's sampling near slits builds a winding-number tree per call.

@@ -116,15 +116,27 @@ def implicit_mesh(sdf, lo, hi, resolution=96):
         Box to sample; must contain the shape with a margin.
     resolution : int
         Samples along the longest side.
+
+    The function is evaluated at every fourth sample first, and at full resolution only in a
+    band around the surface (``sdf`` is taken to grow about as fast as the distance).
     """
+    from scipy import ndimage
     from skimage.measure import marching_cubes
 
     lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     h = float((hi - lo).max()) / resolution
     shape = np.ceil((hi - lo) / h).astype(int) + 1
     axes = [lo[i] + h * np.arange(shape[i]) for i in range(3)]
-    X = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    values = np.asarray(sdf(X)).reshape(shape)
+    step = 4
+    coarse_axes = [a[::step] for a in axes]
+    coarse = np.asarray(sdf(np.stack(np.meshgrid(*coarse_axes, indexing="ij"), axis=-1)
+                            .reshape(-1, 3))).reshape([a.size for a in coarse_axes])
+    band = ndimage.binary_dilation(np.abs(coarse) < 2.0 * np.sqrt(3.0) * step * h)
+    up = tuple(np.minimum(np.arange(n) // step, m - 1) for n, m in zip(shape, coarse.shape))
+    values = coarse[np.ix_(*up)].astype(np.float64)
+    near = band[np.ix_(*up)]
+    ijk = np.argwhere(near)
+    values[tuple(ijk.T)] = sdf(lo + h * ijk)
     V, F, _, _ = marching_cubes(values, 0.0, spacing=(h, h, h))
     V = V + lo
     F = F[:, ::-1].astype(np.int64)  # outward
@@ -138,6 +150,20 @@ def _capsule_sdf(X, a, b, r):
     ab = b - a
     t = np.clip(((X - a) @ ab) / (ab @ ab), 0.0, 1.0)
     return np.linalg.norm(X - (a + t[:, None] * ab), axis=1) - r
+
+
+def _union_capsules(d, X, capsules, blend, reach):
+    """``d`` (k,) smoothly united with capsules ``(a, b, r)`` (blend ``blend * r``), each
+    evaluated only within ``reach`` plus its size of its segment's box: farther out it cannot
+    change a value below ``reach`` (the band marching cubes needs)."""
+    d = np.array(d, dtype=np.float64)
+    for a, b, r in capsules:
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        margin = r + blend * r + reach
+        near = np.all((X >= np.minimum(a, b) - margin) & (X <= np.maximum(a, b) + margin), axis=1)
+        if near.any():
+            d[near] = _smooth_union(d[near], _capsule_sdf(X[near], a, b, r), blend * r)
+    return d
 
 
 def _smooth_union(d1, d2, k):
@@ -173,35 +199,65 @@ def tuning_fork(gap=0.02, subdivisions=3):
                    subdivisions=subdivisions)
 
 
-def _decimated(V, F, faces):
-    """(V, F) decimated to about ``faces`` triangles when it has more (libigl's decimate)."""
+def decimate(V, F, faces, closed=False):
+    """(V, F) decimated to about ``faces`` triangles when it has more.
+
+    Quadric-error simplification (fast-simplification) first: it keeps the shape about three
+    times closer than libigl's shortest-edge collapse (measured on the armadillo at 2,000
+    faces: 0.96% against 2.9% of the diagonal at most). Where it leaves an edge of more than
+    two faces, or a hole in a closed surface when ``closed``, libigl's decimate instead.
+    """
+    import fast_simplification
     import igl
 
+    from .topology import boundary_edge_count
+
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
     if F.shape[0] <= faces:
         return V, F
+    U, G = fast_simplification.simplify(V, F, target_reduction=1.0 - float(faces) / F.shape[0])
+    U, G = np.asarray(U, dtype=np.float64), np.asarray(G, dtype=np.int64)
+    if G.shape[0] >= 4 and igl.is_edge_manifold(G)[0] and (not closed or boundary_edge_count(G) == 0):
+        return U, G
     U, G = igl.decimate(V, F, int(faces))[:2]
     return np.asarray(U, dtype=np.float64), np.asarray(G, dtype=np.int64)
+
+
+def _resolution(extent, feature):
+    """Marching cubes samples along the longest side: three across the thinnest feature."""
+    return int(np.clip(np.ceil(float(extent) / (feature / 1.5)), 64, 400))
+
+
+def _band(points, feature, margin=1.0):
+    """The width of :func:`implicit_mesh`'s band at the resolution :func:`_implicit_at_feature`
+    picks for a shape spanning ``points`` (plus ``margin``)."""
+    extent = float(np.ptp(points, axis=0).max()) + 2 * margin
+    return 2.0 * np.sqrt(3.0) * 4 * extent / _resolution(extent, feature)
 
 
 def _implicit_at_feature(sdf, lo, hi, feature, faces):
     """Marching cubes fine enough for the thinnest feature (``feature``: a radius; three
     samples across it), then decimated to about ``faces`` triangles."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-    resolution = int(np.clip(np.ceil(float((hi - lo).max()) / (feature / 1.5)), 64, 220))
-    return _decimated(*implicit_mesh(sdf, lo, hi, resolution), faces)
+    resolution = _resolution((hi - lo).max(), feature)
+    return decimate(*implicit_mesh(sdf, lo, hi, resolution), faces)
 
 
-def quadruped(seed=0, faces=20_000):
-    """A four-legged animal with a tail, a neck and a head, and sometimes horns or ears, drawn
-    from ``seed``: legs and tail from thick to much thinner than the body (z up, +x forward).
+def quadruped(seed=0, faces=20_000, leg_radius=None, tail_radius=None):
+    """A four-legged animal with a tail, a neck and a head, and sometimes horns, drawn from
+    ``seed``: legs and tail from thick to much thinner than the body (z up, +x forward).
 
     Shapes of the family differ in proportions, leg thickness and length, the tail's length and
-    curl, and the head; they stand in for the quadrupeds a user brings. Returns (V, F).
+    curl, and the head; they stand in for the quadrupeds a user brings. ``leg_radius`` and
+    ``tail_radius`` (in the shape's units, where the body is about 2 long) override the drawn
+    thickness. Returns (V, F).
     """
     rng = np.random.default_rng(seed)
     body = np.array([rng.uniform(0.8, 1.3), rng.uniform(0.35, 0.55), rng.uniform(0.3, 0.45)])
     height = rng.uniform(0.6, 1.2)          # leg length
     leg = rng.uniform(0.04, 0.12)           # leg radius
+    leg = leg if leg_radius is None else float(leg_radius)
     center = np.array([0.0, 0.0, height + 0.6 * body[2]])
     spread = np.array([0.75 * body[0], 0.6 * body[1]])
     capsules = []
@@ -213,13 +269,14 @@ def quadruped(seed=0, faces=20_000):
             r = leg * rng.uniform(0.9, 1.1)
             capsules += [(top, knee, 1.2 * r), (knee, foot, r)]
     tail_r = rng.uniform(0.025, 0.07)
+    tail_r = tail_r if tail_radius is None else float(tail_radius)
     base = center + [-0.95 * body[0], 0, 0.2 * body[2]]
     curl = rng.uniform(-0.6, 0.6)
     previous = base
     for k in range(1, 4):
         direction = np.array([-np.cos(curl * k), 0.0, 0.3 + np.sin(curl * k)])
         nxt = previous + rng.uniform(0.2, 0.35) * direction / np.linalg.norm(direction)
-        capsules.append((previous, nxt, tail_r * (1.0 - 0.2 * k)))
+        capsules.append((previous, nxt, tail_r * (1.0 - 0.15 * k)))
         previous = nxt
     neck_top = center + [body[0] * 1.05, 0, body[2] + rng.uniform(0.2, 0.5)]
     neck_r = rng.uniform(0.1, 0.2)
@@ -236,11 +293,11 @@ def quadruped(seed=0, faces=20_000):
             b = a + [-rng.uniform(0.05, 0.2), sy * rng.uniform(0.05, 0.2), rng.uniform(0.15, 0.35)]
             horns.append((a, b, horn_r))
     thinnest = min(r for _, _, r in capsules + horns)
+    reach = _band(np.array([p for a, b, r in capsules + horns for p in (a, b)]), thinnest)
 
     def sdf(X):
         d = np.linalg.norm((X - center) / body, axis=1) * body.min() - body.min()
-        for a, b, r in capsules + horns:
-            d = _smooth_union(d, _capsule_sdf(X, np.asarray(a), np.asarray(b), r), 0.6 * r)
+        d = _union_capsules(d, X, capsules + horns, 0.6, reach)
         return _smooth_union(d, np.linalg.norm(X - head, axis=1) - head_r, 0.1)
 
     P = np.array([p for a, b, r in capsules + horns for p in (a, b)] + [center, head])
@@ -268,12 +325,11 @@ def open_head(seed=0, faces=15_000):
         a = np.array([0.1, 0.0, 0.9 * skull[2]])
         parts.append((a, a + [rng.uniform(-0.2, 0.2), 0.0, rng.uniform(0.3, 0.6)], rng.uniform(0.025, 0.05)))
     thinnest = min(r for _, _, r in parts)
+    reach = _band(np.array([[-1.0, -1.0, -0.8], [1.0, 1.0, 1.5]]), thinnest)
 
     def sdf(X):
         d = np.linalg.norm(X / skull, axis=1) * skull.min() - skull.min()
-        for a, b, r in parts:
-            d = _smooth_union(d, _capsule_sdf(X, a, b, r), 0.5 * r)
-        return d
+        return _union_capsules(d, X, parts, 0.5, reach)
 
     V, F = _implicit_at_feature(sdf, [-1.0, -1.0, -0.8], [1.0, 1.0, 1.5], thinnest, 3 * faces)
     keep = V[F].min(axis=1)[:, 2] > -0.7  # cut the neck open
@@ -281,4 +337,111 @@ def open_head(seed=0, faces=15_000):
     used = np.unique(F)
     remap = np.full(V.shape[0], -1)
     remap[used] = np.arange(used.size)
-    return _decimated(V[used], remap[F], faces)
+    return decimate(V[used], remap[F], faces)
+
+
+#: The kinds of :func:`touching_parts`.
+TOUCHING_KINDS = ("fork", "jaws", "fingers", "bridge")
+
+
+def touching_parts(seed=0, kind=None, slot_voxels=None, subdivisions=4):
+    """A shape made of parts that touch along slots thinner than a voxel of the default grid,
+    drawn from ``seed``; for part isolation (when one part moves, the one across the slot
+    stays).
+
+    Kinds: ``fork`` (two prongs of different thickness and length on a base), ``jaws`` (two
+    tapering jaws on a thick base), ``fingers`` (three fingers from a palm, two slots),
+    ``bridge`` (two bars joined in the middle, touching along the rest). The profile lies in
+    the xz-plane, is extruded along y, sometimes bent along its length, then turned by a
+    random rotation (off the grid's axes).
+
+    Parameters
+    ----------
+    seed : int
+    kind : str or None
+        One of :data:`TOUCHING_KINDS`; drawn from the seed when None.
+    slot_voxels : float or None
+        Slot width in voxels of the default 64-cell grid of the unrotated shape; drawn from
+        [0.3, 2] when None (turning enlarges the box, so the grid's voxels grow a little).
+    subdivisions : int
+
+    Returns
+    -------
+    V : (n, 3) float64 array
+    F : (f, 3) int64 array
+    info : dict
+        ``anchor``, ``moved``, ``other``: vertex ids of the joint (anchored), of the moved
+        part's tip and of the other part's tip; ``lift``: the moved tip's translation (3,);
+        ``kind``, ``slot``: the slot's width, ``slot_voxels``, ``bent``.
+    """
+    rng = np.random.default_rng(seed)
+    kind = TOUCHING_KINDS[rng.integers(len(TOUCHING_KINDS))] if kind is None else kind
+    if kind not in TOUCHING_KINDS:
+        raise ValueError(f"unknown kind '{kind}' (use one of: {', '.join(TOUCHING_KINDS)})")
+    slot_voxels = rng.uniform(0.3, 2.0) if slot_voxels is None else float(slot_voxels)
+    height = 2.0
+    slot = slot_voxels * height / 64.0
+    depth = rng.uniform(0.2, 0.45)
+    base = rng.uniform(0.2, 0.4)
+    if kind in ("fork", "jaws"):
+        a, b = rng.uniform(0.15, 0.35, size=2)            # the two parts' widths
+        la = height - base
+        lb = la * rng.uniform(0.7, 1.0)
+        taper = rng.uniform(0.3, 0.7) if kind == "jaws" else 1.0
+        x0 = -a - slot / 2
+        poly = [(x0, 0.0), (slot / 2 + b, 0.0), (slot / 2 + b, base),
+                (slot / 2 + b * (1 - (1 - taper)), base + lb), (slot / 2, base + lb),
+                (slot / 2, base), (-slot / 2, base), (-slot / 2, base + la),
+                (-slot / 2 - a * taper, base + la), (x0, base)]
+        joint = lambda P: P[:, 2] < base  # noqa: E731
+        moved = lambda P: (P[:, 0] < 0) & (P[:, 2] > base + la - 0.12)  # noqa: E731
+        other = lambda P: (P[:, 0] > 0) & (P[:, 2] > base + lb - 0.12)  # noqa: E731
+    elif kind == "fingers":
+        widths = rng.uniform(0.12, 0.25, size=3)
+        lengths = (height - base) * rng.uniform(0.65, 1.0, size=3)
+        lengths[0] = height - base
+        x = -(widths.sum() + 2 * slot) / 2
+        xs = [x]
+        for k in range(3):
+            xs.append(xs[-1] + widths[k])
+            if k < 2:
+                xs.append(xs[-1] + slot)
+        # xs: left, f0 right, f1 left, f1 right, f2 left, f2 right
+        poly = [(xs[0], 0.0), (xs[5], 0.0), (xs[5], base + lengths[2]), (xs[4], base + lengths[2]),
+                (xs[4], base), (xs[3], base), (xs[3], base + lengths[1]), (xs[2], base + lengths[1]),
+                (xs[2], base), (xs[1], base), (xs[1], base + lengths[0]), (xs[0], base + lengths[0])]
+        f0, f1 = (xs[0], xs[1]), (xs[2], xs[3])
+        joint = lambda P: P[:, 2] < base  # noqa: E731
+        moved = lambda P: (P[:, 0] < f0[1] + 1e-9) & (P[:, 2] > base + lengths[0] - 0.12)  # noqa: E731
+        other = lambda P: (P[:, 0] > f1[0] - 1e-9) & (P[:, 0] < f1[1] + 1e-9) & (  # noqa: E731
+            P[:, 2] > base + lengths[1] - 0.12)
+    else:  # bridge: two bars, joined by a bridge across the slot in the middle
+        a, b = rng.uniform(0.15, 0.3, size=2)
+        bridge = rng.uniform(0.2, 0.4)
+        mid = height / 2
+        lo, hi = mid - bridge / 2, mid + bridge / 2
+        poly = [(-slot / 2 - a, 0.0), (-slot / 2, 0.0), (-slot / 2, lo), (slot / 2, lo),
+                (slot / 2, 0.0), (slot / 2 + b, 0.0), (slot / 2 + b, height), (slot / 2, height),
+                (slot / 2, hi), (-slot / 2, hi), (-slot / 2, height), (-slot / 2 - a, height)]
+        joint = lambda P: np.abs(P[:, 2] - mid) < bridge / 2  # noqa: E731
+        moved = lambda P: (P[:, 0] < 0) & (P[:, 2] > height - 0.12)  # noqa: E731
+        other = lambda P: (P[:, 0] > 0) & (P[:, 2] > height - 0.12)  # noqa: E731
+    V, F = extrude_polygon(np.array(poly), depth, subdivisions)
+    P = V.copy()  # the profile's coordinates pick the regions, before any bend or turn
+    bent = bool(rng.random() < 0.5)
+    if bent:
+        # Bend along the length (z) in the profile's plane: a circular arc of the angle drawn.
+        angle = rng.uniform(0.4, 1.2) * rng.choice([-1.0, 1.0])
+        radius = height / angle
+        theta = V[:, 2] / radius
+        r = radius - V[:, 0]
+        V = np.column_stack([radius - r * np.cos(theta), V[:, 1], r * np.sin(theta)])
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.random(random_state=int(seed) + 7919).as_matrix()
+    V = V @ R.T
+    lift_dir = R @ np.array([0.0, 1.0, 0.0])  # out of the profile's plane
+    info = {"kind": kind, "slot": slot, "slot_voxels": slot_voxels, "bent": bent,
+            "anchor": np.flatnonzero(joint(P)), "moved": np.flatnonzero(moved(P)),
+            "other": np.flatnonzero(other(P)), "lift": 0.3 * lift_dir}
+    return np.asarray(V, dtype=np.float64), F, info

@@ -1,11 +1,20 @@
-"""Filling the interior with spheres, the two ways of the seed, and pruning them.
+"""Filling the interior with spheres that cover every part of the shape.
 
-* ``skeleton``: spheres at samples of a curve skeleton (3D thinning of the voxel interior) with a
-  radius of 90% of the distance to the surface.
-* ``packing``: a sphere-tree style packing of medial balls: repeatedly the deepest interior
-  point not yet claimed becomes a sphere, until the spheres get too small.
+Every part of a shape needs rigidity structure: a part without spheres (a leg, a tail, a horn)
+is held by nothing but the regulariser and is thrown out under a bend. So the spheres are chosen
+for *coverage*: every point of the surface lies within ``coverage`` times its local thickness of
+some sphere, and the count follows from that rule.
 
-Both then obey the seed's post-processing: a maximum overlap between spheres and a minimum size.
+* Local thickness: the radius of the largest inscribed (medial) ball that touches the point,
+  found for samples of the surface by the shrinking-ball method (Ma, Bae, Choi & Nekrasov
+  2012) against the exact surface, so thin parts are measured at any grid resolution.
+* ``packing``: the thickest uncovered sample first, the largest medial ball near it that covers
+  it becomes a sphere (radius ``radius_factor`` of its distance to the surface, 0.9 in the
+  seed), preferring balls that overlap no chosen sphere by more than ``max_overlap``.
+* ``skeleton``: spheres at samples of a curve skeleton of the voxel interior first (the seed's
+  other way), then the same coverage rule completes them where thinning left a part empty.
+
+Surfaces that enclose no volume (a shell) take their candidates from the shell's voxels.
 """
 from __future__ import annotations
 
@@ -15,12 +24,24 @@ import numpy as np
 from scipy import ndimage
 
 from .errors import IRBFError
-from .volume import InteriorGrid, unsigned_distance
+from .volume import InteriorGrid, unsigned_distance, winding_number_inside
 
 SPHERE_METHODS = ("packing", "skeleton")
-#: Up to this many faces the candidate radii are exact distances to the surface; beyond, the
-#: voxel depth (within half a voxel) is used: on 5M faces the exact query alone took 30 s.
-EXACT_RADII_FACES = 400_000
+#: Samples of the surface whose medial balls are the candidate spheres and whose coverage is
+#: checked (area-uniform, seeded).
+SURFACE_SAMPLES = 20_000
+#: Shrinking-ball iterations: each halves the radius or better, and a ball has converged when
+#: the surface is no nearer its centre than its radius.
+SHRINK_ITERATIONS = 30
+#: A ball whose two touching points are seen from its centre under less than this angle is
+#: noise (a bump, a crease of the triangulation), not the shape's thickness: it stops growing
+#: smaller there (Ma et al.'s separation-angle criterion).
+MIN_SEPARATION_DEGREES = 25.0
+#: A ball "touches" a sample within this fraction of its radius (for the local thickness).
+TOUCH_TOLERANCE = 0.1
+#: A sample within this fraction of a sphere's radius beyond its surface is covered by it:
+#: the surface's own detail (bumps, plates, a crease) rides on the sphere of the part beneath.
+SPHERE_REACH = 0.5
 
 
 @dataclass
@@ -124,48 +145,263 @@ def _skeleton_voxels(grid: InteriorGrid):
     return np.argwhere(skel)
 
 
-def fill_spheres(grid, V=None, F=None, method="packing", radius_factor=0.9, max_overlap=0.5,
-                 min_radius=0.004, max_spheres=1000):
-    """Fill the interior of a shape with spheres.
+@dataclass
+class MedialSamples:
+    """Samples of a surface with their medial balls.
+
+    Attributes
+    ----------
+    points : (k, 3) float64 array
+        Points on the surface.
+    centers : (k, 3) float64 array
+        Centre of the medial ball touching each point (inside the shape).
+    radii : (k,) float64 array
+        Its radius (the exact distance from the centre to the surface); 0 where none was found.
+    thickness : (k,) float64 array
+        Local thickness: the radius of the largest medial ball touching the point.
+    """
+
+    points: np.ndarray
+    centers: np.ndarray
+    radii: np.ndarray
+    thickness: np.ndarray
+
+
+def surface_samples(V, F, count=SURFACE_SAMPLES, seed=0):
+    """Area-uniform points (k, 3) of the surface with their faces' unit normals (k, 3)."""
+    import igl
+
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    normals = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    normals = np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+    _, face, points = igl.random_points_on_mesh(int(count), V, F, seed=int(seed))
+    return np.asarray(points, dtype=np.float64), normals[face]
+
+
+def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
+    """:class:`MedialSamples` of a closed (or nearly closed) surface.
+
+    Inward is the side of each sample whose generalised winding number is larger, so
+    orientation does not matter. Each ball starts as large as the shape and shrinks to the
+    ball tangent at the sample through the surface point nearest its centre, until nothing is
+    nearer than its radius (or the separation angle says noise). Balls whose centre ends outside
+    the shape (through a hole) are dropped.
+    """
+    import igl
+
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    P, N = surface_samples(V, F, count, seed)
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    eps = 1e-5 * diag
+    w = igl.fast_winding_number(V, F, np.vstack([P - eps * N, P + eps * N]))
+    inward = np.where((np.abs(w[:len(P)]) >= np.abs(w[len(P):]))[:, None], -N, N)
+    tree = igl.AABB()
+    tree.init(V, F)
+    start = 0.5 * diag
+    r = np.full(P.shape[0], start)
+    touch = P.copy()
+    active = np.flatnonzero(np.linalg.norm(N, axis=1) > 0)
+    cos_min = np.cos(np.deg2rad(MIN_SEPARATION_DEGREES))
+    for _ in range(SHRINK_ITERATIONS):
+        if active.size == 0:
+            break
+        c = P[active] + r[active, None] * inward[active]
+        d2, _, q = tree.squared_distance(V, F, c)
+        converged = np.sqrt(d2) >= r[active] * (1.0 - 1e-3)
+        pq = q - P[active]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            shrunk = np.einsum("ij,ij->i", pq, pq) / (2.0 * np.einsum("ij,ij->i", pq, inward[active]))
+        bad = ~np.isfinite(shrunk) | (shrunk <= 0) | (shrunk >= r[active])
+        shrunk = np.where(bad, r[active], shrunk)
+        new_c = P[active] + shrunk[:, None] * inward[active]
+        a, b = P[active] - new_c, q - new_c
+        cos = np.einsum("ij,ij->i", a, b) / np.maximum(np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1), 1e-300)
+        stop = converged | bad | (cos > cos_min)
+        go = ~stop
+        r[active[go]] = shrunk[go]
+        touch[active[go]] = q[go]
+        active = active[go]
+    C = P + r[:, None] * inward
+    d2, _, _ = tree.squared_distance(V, F, C)
+    valid = (r < start) & winding_number_inside(V, F, C)
+    radii = np.where(valid, np.minimum(r, np.sqrt(d2)), 0.0)
+    return MedialSamples(points=P, centers=C, radii=radii,
+                         thickness=local_thickness(P, C, radii, touch))
+
+
+def local_thickness(points, centers, radii, touch, k=16):
+    """Per sample point (k, 3): the radius of the largest medial ball that touches it (within
+    :data:`TOUCH_TOLERANCE` of its radius), among the balls of its ``k`` nearest samples and
+    the balls whose far touching point ``touch`` is near it (a thin part's other side); and at
+    least the median of that over its ``k`` nearest samples, so that a sharp crease of the
+    triangulation (a ball of almost no radius) takes the thickness of the part it is on."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(points)
+    k = min(k, points.shape[0])
+    thickness = radii.copy()
+    for origin in (points, touch):
+        _, near = tree.query(origin, k=k)
+        near = near.reshape(points.shape[0], k)  # the samples near each ball's touching point
+        gap = np.linalg.norm(points[near] - centers[:, None, :], axis=2) - radii[:, None]
+        touches = (gap <= TOUCH_TOLERANCE * radii[:, None]) & (radii[:, None] > 0)
+        np.maximum.at(thickness, near[touches], np.broadcast_to(radii[:, None], near.shape)[touches])
+    _, near = tree.query(points, k=k)
+    return np.maximum(thickness, np.median(thickness[near.reshape(points.shape[0], k)], axis=1))
+
+
+def cover_samples(samples, candidates, radius_factor=0.9, coverage=0.5, max_overlap=0.5,
+                  min_radius=0.0, max_spheres=20_000, k=32, start=None, reach=SPHERE_REACH):
+    """Greedy coverage: while a sample lies farther than ``coverage`` times its local thickness
+    from every chosen sphere, and outside every chosen sphere grown by ``reach`` times its
+    radius (the detail of a part's surface, a bump, rides on the part's sphere), take the
+    thickest such sample and make a sphere of the largest candidate near it that covers it,
+    among those overlapping no chosen sphere by more than ``max_overlap`` (or, when none does,
+    the covering one that overlaps least).
 
     Parameters
     ----------
-    grid : InteriorGrid
-    V, F : arrays or None
-        The surface; when given (and the grid is not a shell) sphere radii are measured exactly
-        to the surface instead of to the voxel boundary.
-    method : {"packing", "skeleton"}
-    radius_factor : float
-        Radius as a fraction of the distance to the surface (the seed uses 0.9).
-    max_overlap : float
-        Largest allowed overlap between two spheres (:func:`sphere_overlap`).
-    min_radius : float
-        Smallest sphere kept, in the units of the grid.
-    max_spheres : int
+    samples : MedialSamples
+        Points to cover, with their thickness.
+    candidates : (centers (c, 3), radii (c,))
+        Candidate balls (their distance to the surface); a sphere's radius is
+        ``radius_factor`` times its ball's.
+    start : Spheres or None
+        Spheres that are kept and count for coverage (the skeleton's).
 
     Returns
     -------
     Spheres
+    covered : (k,) bool array
+        Which samples the rule is met for (samples without any covering candidate are not).
+    """
+    from scipy.spatial import cKDTree
+
+    P, need = samples.points, coverage * samples.thickness
+    cand_c, cand_r = candidates
+    cand_r = radius_factor * np.asarray(cand_r, dtype=np.float64)
+    usable = cand_r >= max(min_radius, 1e-12)
+    cand_ids = np.flatnonzero(usable)
+    cand_tree = cKDTree(cand_c[usable]) if cand_ids.size else None
+    chosen_c = [] if start is None else list(start.centers)
+    chosen_r = [] if start is None else list(start.radii)
+    gap = np.full(P.shape[0], np.inf)       # to the nearest chosen sphere
+    grown = np.full(P.shape[0], np.inf)     # to the nearest chosen sphere grown by `reach`
+    for c, r in zip(chosen_c, chosen_r):
+        d = np.linalg.norm(P - c, axis=1)
+        np.minimum(gap, d - r, out=gap)
+        np.minimum(grown, d - (1.0 + reach) * r, out=grown)
+    hopeless = np.zeros(P.shape[0], dtype=bool)
+    k = min(k, cand_ids.size)
+    while len(chosen_r) < max_spheres and k > 0:
+        open_ = np.flatnonzero((gap > need) & (grown > 0) & ~hopeless)
+        if open_.size == 0:
+            break
+        i = open_[np.argmax(samples.thickness[open_])]
+        _, near = cand_tree.query(P[i], k=k)
+        near = cand_ids[np.atleast_1d(near)]
+        covers = np.linalg.norm(P[i] - cand_c[near], axis=1) - cand_r[near] <= need[i]
+        near = near[covers]
+        if near.size == 0:
+            hopeless[i] = True
+            continue
+        near = near[np.argsort(-cand_r[near], kind="stable")]
+        if chosen_r:
+            C_sel, R_sel = np.asarray(chosen_c), np.asarray(chosen_r)
+            worst = sphere_overlap(cand_c[near][:, None], cand_r[near][:, None], C_sel[None],
+                                   R_sel[None]).max(axis=1)
+            fits = np.flatnonzero(worst <= max_overlap)
+            j = near[fits[0]] if fits.size else near[int(np.argmin(worst))]
+        else:
+            j = near[0]
+        chosen_c.append(cand_c[j])
+        chosen_r.append(cand_r[j])
+        d = np.linalg.norm(P - cand_c[j], axis=1)
+        np.minimum(gap, d - cand_r[j], out=gap)
+        np.minimum(grown, d - (1.0 + reach) * cand_r[j], out=grown)
+    spheres = Spheres(np.asarray(chosen_c, dtype=np.float64).reshape(-1, 3),
+                      np.asarray(chosen_r, dtype=np.float64))
+    return spheres, (gap <= need) | (grown <= 0)
+
+
+def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.5,
+                 min_radius=0.0015, max_spheres=20_000, coverage=0.5, samples=SURFACE_SAMPLES,
+                 seed=0):
+    """Fill the interior of a shape with spheres that cover every part (module doc).
+
+    Parameters
+    ----------
+    grid : InteriorGrid
+        The voxel interior (the skeleton's, and a shell's candidates).
+    V, F : arrays
+        The surface.
+    method : {"packing", "skeleton"}
+    radius_factor : float
+        A sphere's radius as a fraction of its centre's distance to the surface.
+    max_overlap : float
+        Largest overlap between two spheres (:func:`sphere_overlap`) where coverage allows.
+    min_radius : float
+        Smallest sphere, in the units of V.
+    max_spheres : int
+        A safety bound on the count (the rule decides it well below).
+    coverage : float
+        Every surface sample lies within ``coverage`` times its local thickness of a sphere.
+    samples : int
+        Surface samples whose coverage is checked.
+
+    Returns
+    -------
+    Spheres
+        Radii exactly ``radius_factor`` times the distance of their centres to the surface.
     """
     if method not in SPHERE_METHODS:
         raise IRBFError(f"unknown sphere method '{method}' (use one of: {', '.join(SPHERE_METHODS)})")
+    if grid.is_shell:
+        return _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres,
+                              coverage, samples, seed)
+    medial = medial_samples(V, F, samples, seed)
+    start = None
     if method == "skeleton":
         ijk = _skeleton_voxels(grid)
-    else:
-        ijk = grid.inside_indices()
+        P = grid.voxel_centers(ijk)
+        R = radius_factor * unsigned_distance(V, F, P)
+        keep = greedy_sphere_selection(P, R, max_overlap, min_radius, max_spheres)
+        start = Spheres(P[keep], R[keep])
+    spheres, _ = cover_samples(medial, (medial.centers, medial.radii), radius_factor, coverage,
+                               max_overlap, min_radius, max_spheres, start=start)
+    if len(spheres) == 0:
+        spheres = _deepest_voxel(grid, V, F, radius_factor)
+    # The rule, exactly: radius = radius_factor x the centre's distance to the surface.
+    radii = radius_factor * unsigned_distance(V, F, spheres.centers)
+    return Spheres(spheres.centers, radii)
+
+
+def _deepest_voxel(grid, V, F, radius_factor):
+    """One sphere at the deepest inside voxel (a shape too thin for any medial ball)."""
+    ijk = grid.inside_indices()
+    if ijk.shape[0] == 0:
+        raise IRBFError("the shape has no interior at this grid resolution; raise the resolution")
+    P = grid.voxel_centers(ijk[[int(np.argmax(grid.depth[tuple(ijk.T)]))]])
+    return Spheres(P, radius_factor * unsigned_distance(V, F, P))
+
+
+def _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres, coverage,
+                   samples, seed):
+    """Spheres of a shell (a surface without volume): candidates are the shell's voxels, with
+    their voxel depth, and every surface sample's thickness is the shell's half-thickness."""
+    ijk = grid.inside_indices()
     if ijk.shape[0] == 0:
         raise IRBFError("the shape has no interior at this grid resolution; raise the resolution")
     P = grid.voxel_centers(ijk)
-    if V is not None and F is not None and not grid.is_shell and F.shape[0] <= EXACT_RADII_FACES:
-        # Exact distances to the surface, so that the overlap test sees the final radii.
-        surface_distance = unsigned_distance(V, F, P)
-    else:
-        # The voxel depth is measured to the nearest outside voxel centre: about half a voxel
-        # more than to the surface of the (shell) interior itself.
-        surface_distance = grid.depth[tuple(ijk.T)] - 0.5 * grid.spacing
-    R = radius_factor * np.maximum(surface_distance, 0.25 * grid.spacing)
-    chosen = greedy_sphere_selection(P, R, max_overlap, min_radius, max_spheres)
-    if chosen.size == 0:
-        # Every candidate is below the minimum size: keep the largest rather than nothing.
-        chosen = np.array([int(np.argmax(R))])
-    return Spheres(P[chosen].copy(), R[chosen].copy())
+    R = np.maximum(grid.depth[tuple(ijk.T)] - 0.5 * grid.spacing, 0.25 * grid.spacing)
+    points, _ = surface_samples(V, F, samples, seed)
+    thickness = np.full(points.shape[0], max(grid.shell_thickness, grid.spacing))
+    medial = MedialSamples(points=points, centers=points, radii=thickness, thickness=thickness)
+    spheres, _ = cover_samples(medial, (P, R), radius_factor, coverage, max_overlap,
+                               min_radius, max_spheres)
+    if len(spheres) == 0:
+        spheres = Spheres(P[[0]], radius_factor * R[[0]])
+    return spheres

@@ -47,3 +47,13 @@ def end_handles(V, fraction=0.1):
     z = V[:, 2]
     lo, hi = np.quantile(z, [fraction, 1 - fraction])
     return np.flatnonzero(z <= lo), np.flatnonzero(z >= hi)
+
+
+@pytest.fixture(scope="session")
+def thin_limbed():
+    """A quadruped (user frame) whose legs (radius 0.8% of the diagonal) and tail (0.5%,
+    tapering) are thinner than the smallest sphere a largest-first packing of 200 spheres
+    leaves (1.65% of the diagonal)."""
+    from irbf_core.shapes import quadruped
+
+    return quadruped(7, faces=12000, leg_radius=0.035, tail_radius=0.02)

@@ -39,7 +39,8 @@ def default():
 def test_a_solve_setting_changes_a_bent_pose(default, name, value):
     other = Deformer(V, F, IRBFParams(**BASE, **{name: value}))
     change = np.abs(bent(other) - bent(default)).max() / DIAG
-    assert change > 1e-3, f"{name}={value} moved the bent pose by only {change:.1e} of the diagonal"
+    # rounding moves it by ~1e-12; the smallest effect here (rim_weight 0.25 -> 1) is ~1e-3
+    assert change > 1e-4, f"{name}={value} moved the bent pose by only {change:.1e} of the diagonal"
 
 
 @pytest.mark.parametrize("name, value", [("h", 0.3), ("rim_weight", 0.0), ("lam", 1e-4),
@@ -77,3 +78,55 @@ def test_rim_weight_reaches_the_solver():
     assert without._solver_data().Q_free is None or np.abs(without._solver_data().Q_free).max() == 0
     Q = with_rims._solver_data().Q_free
     assert Q is not None and np.abs(Q[AFFINE_ROWS:, AFFINE_ROWS:]).max() > 0
+
+
+def bend_of_longest_axis(V, degrees=60.0):
+    """The survey's kind of bend: the lowest 8% of the mesh along its longest axis anchored,
+    the highest 8% turned about the second-longest axis through the anchor's centroid."""
+    a, b = np.argsort(np.ptp(V, axis=0))[::-1][:2]
+    t = (V[:, a] - V[:, a].min()) / np.ptp(V[:, a])
+    anchor, tip = np.flatnonzero(t < 0.08), np.flatnonzero(t > 0.92)
+    k = np.zeros(3)
+    k[b] = 1.0
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    angle = np.deg2rad(degrees)
+    R = np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+    pivot = V[anchor].mean(axis=0)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, pivot - R @ pivot
+    return [Handle(anchor), Handle(tip, T)]
+
+
+def libigl_arap(V, F, handles, iterations=100):
+    import igl
+
+    b = np.concatenate([h.vertices for h in handles]).astype(np.int64)
+    data = igl.ARAPData()
+    data.max_iter = iterations
+    igl.arap_precomputation(V, np.asarray(F, dtype=np.int64), 3, b, data)
+    return igl.arap_solve(np.vstack([h.targets(V) for h in handles]), data, V.copy())
+
+
+@pytest.fixture(scope="module")
+def thin_bend(thin_limbed):
+    from irbf_core.metrics import stretch_summary
+
+    V, F = thin_limbed
+    handles = bend_of_longest_axis(V)
+    return V, F, handles, stretch_summary(V, libigl_arap(V, F, handles), F)["max_edge_stretch"]
+
+
+@pytest.mark.parametrize("method", ["euclidean", "fmm", "heat", "mvc"])
+def test_a_thin_limbed_shape_bends_without_spikes(thin_bend, method):
+    # Legs and a tail thinner than a voxel of the default grid: with no spheres there
+    # (largest-first packing) or distances from grid pieces cut off from the body, they were
+    # thrown out as spikes (max stretch 37-52 for FMM and Heat on this shape and pose).
+    from irbf_core.metrics import stretch_summary
+
+    V, F, handles, arap = thin_bend
+    d = Deformer(V, F, IRBFParams(distance=method))
+    d.set_handles(handles)
+    d.solve(200)
+    s = stretch_summary(V, d.vertices(), F)
+    assert s["max_edge_stretch"] <= 2.0 * arap, (s, arap)
+    assert s["p999_edge_stretch"] <= 2.0, s

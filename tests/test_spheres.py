@@ -12,6 +12,12 @@ def torus():
     return np.asarray(m.vertices), np.asarray(m.faces)
 
 
+def overlaps(s):
+    o = sphere_overlap(s.centers[:, None], s.radii[:, None], s.centers[None], s.radii[None])
+    np.fill_diagonal(o, -np.inf)
+    return o
+
+
 @pytest.mark.parametrize("method", ["packing", "skeleton"])
 def test_spheres_lie_inside_and_respect_overlap(torus, method):
     V, F = torus
@@ -22,9 +28,11 @@ def test_spheres_lie_inside_and_respect_overlap(torus, method):
     # 90% of the distance to the surface: every sphere is inside the shape.
     assert np.all(s.radii <= 0.9 * unsigned_distance(V, F, s.centers) + 1e-12)
     assert np.all(s.radii >= 0.02)
-    o = sphere_overlap(s.centers[:, None], s.radii[:, None], s.centers[None], s.radii[None])
-    np.fill_diagonal(o, -np.inf)
-    assert o.max() <= 0.5 + 1e-12
+    # Coverage comes first: a sphere may overlap more than max_overlap only where no other
+    # ball covers a sample (measured on the torus: one pair at 0.504).
+    o = overlaps(s)
+    assert o.max() <= 0.75
+    assert np.mean(o.max(axis=1) > 0.5) <= 0.1
     # the ring is covered all the way round
     angles = np.arctan2(s.centers[:, 1], s.centers[:, 0])
     assert np.histogram(angles, bins=8, range=(-np.pi, np.pi))[0].min() > 0
@@ -52,3 +60,29 @@ def test_radii_are_their_fraction_of_the_distance_to_the_surface(torus, method, 
     grid = voxelize_interior(V, F, resolution=48)
     s = fill_spheres(grid, V, F, method=method, radius_factor=factor, min_radius=0.02)
     assert np.allclose(s.radii, factor * unsigned_distance(V, F, s.centers), rtol=1e-9, atol=0)
+
+
+def test_every_part_of_a_thin_limbed_shape_is_covered(thin_limbed):
+    # The rule: every surface point within `coverage` times its local thickness of a sphere.
+    # Checked on points of the surface drawn independently of those the filling used.
+    from irbf_core.frame import UnitFrame
+    from irbf_core.spheres import medial_samples
+
+    V, F = thin_limbed
+    V = UnitFrame.of(V).to_unit(V)
+    grid = voxelize_interior(V, F, resolution=64)
+    s = fill_spheres(grid, V, F, coverage=0.5)
+    check = medial_samples(V, F, count=8000, seed=123)
+    gap = np.min(np.linalg.norm(check.points[:, None] - s.centers[None], axis=2) - s.radii[None], axis=1)
+    covered = gap <= 0.5 * check.thickness
+    assert np.mean(covered) >= 0.97  # measured 0.981
+    # Between the filling's own samples the rule holds within sampling: 0.75 of the thickness
+    # everywhere but at the scale of the smallest sphere allowed (a tail's tip).
+    assert np.all((gap <= 0.75 * check.thickness) | (check.thickness <= 5 * 0.0015))
+    # The feet, at the end of legs 0.8% of the diagonal thick, lie within 1% of the diagonal
+    # of a sphere (largest-first packing left vertices 5-17% away from every sphere).
+    feet = V[V[:, 2] < V[:, 2].min() + 0.02]
+    near = np.min(np.linalg.norm(feet[:, None] - s.centers[None], axis=2) - s.radii[None], axis=1)
+    assert np.max(near) <= 0.01
+    assert s.radii.min() < 0.01  # spheres as thin as the legs exist
+    assert 30 <= len(s) <= 2000

@@ -23,7 +23,7 @@ DISTANCE_METHODS = {
 DISTANCE_LABELS = {"euclidean": "Euclidean", "fmm": "FMM", "mvc": "MVC", "heat": "Heat"}
 
 
-def make_interior_distance(name, V, F, centers, grid=None, progress=None, **options):
+def make_interior_distance(name, V, F, centers, grid=None, progress=None, spheres=None, **options):
     """Build the interior distance ``name`` for centres ``centers`` (m, 3) of the shape (V, F).
 
     Parameters
@@ -38,6 +38,9 @@ def make_interior_distance(name, V, F, centers, grid=None, progress=None, **opti
         The voxel interior, for methods that work in the volume.
     progress : callable or None
         ``progress(fraction)`` during precomputation.
+    spheres : Spheres or None
+        The shape's spheres; the volume methods route through them where the grid is too
+        coarse for a part.
 
     Returns
     -------
@@ -48,7 +51,7 @@ def make_interior_distance(name, V, F, centers, grid=None, progress=None, **opti
         cls = DISTANCE_METHODS[name]
     except KeyError:
         raise IRBFError(f"unknown distance '{name}' (use one of: {', '.join(DISTANCE_METHODS)})") from None
-    return cls(V, F, centers, grid=grid, progress=progress, **options)
+    return cls(V, F, centers, grid=grid, progress=progress, spheres=spheres, **options)
 
 
 def distance_from_arrays(name, arrays, surface=None):

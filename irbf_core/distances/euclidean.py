@@ -21,14 +21,14 @@ class EuclideanDistance:
 
     Parameters
     ----------
-    V, F, grid, progress
+    V, F, grid, progress, spheres
         Unused; accepted so every method has the same constructor.
     centers : (m, 3) float64 array
     """
 
     name = "euclidean"
 
-    def __init__(self, V, F, centers, grid=None, progress=None):
+    def __init__(self, V, F, centers, grid=None, progress=None, spheres=None):
         self.centers = np.asarray(centers, dtype=np.float64)
 
     def __call__(self, points):

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import IRBFError
-from .grid import UNREACHABLE, DetourDistance, make_domain, source_voxels
+from .grid import UNREACHABLE, DetourDistance, make_domain, route_through_spheres, source_voxels
 
 
 def fmm_grid_distances(domain, centers, order=2, progress=None):
@@ -84,16 +84,21 @@ class FMMDistance(DetourDistance):
     grid : InteriorGrid
     progress : callable or None
         ``progress(fraction)``.
+    spheres : Spheres or None
+        The shape's spheres: paths through them reach parts thinner than a voxel
+        (:func:`~irbf_core.distances.grid.route_through_spheres`).
     order : int
         Order of the scikit-fmm scheme.
     """
 
     name = "fmm"
 
-    def __init__(self, V, F, centers, grid=None, progress=None, order=2):
+    def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, order=2):
         if grid is None:
             raise IRBFError("fmm needs the interior grid")
         self.centers = np.asarray(centers, dtype=np.float64)
         domain = make_domain(grid, V, F)
         values, sources = fmm_grid_distances(domain, self.centers, order, progress)
+        if spheres is not None:
+            self.routes = route_through_spheres(values, self.centers, domain, spheres, V, F)
         self._set_detour(domain, values, sources)

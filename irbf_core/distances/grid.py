@@ -263,6 +263,31 @@ class VoxelDomain:
                 out[s:s + chunk][missing] = fields_T[nearest] + (dist[:, None] if grow else 0.0)
         return out
 
+    def usable_density(self, points):
+        """(n,) float: how much of the grid near each point is usable: the usable mask
+        blurred by a Gaussian of one voxel, sampled trilinearly. About 1/2 at the surface of
+        any part the grid resolves, near 0 in a part thinner than a voxel; smooth."""
+        if getattr(self, "_density", None) is None:
+            self._density = ndimage.gaussian_filter(self.usable.astype(np.float64), sigma=1.0)
+        g = self.grid
+        u = (np.asarray(points, dtype=np.float64).reshape(-1, 3) - g.origin) / g.spacing
+        return ndimage.map_coordinates(self._density, u.T, order=1, mode="constant", cval=0.0)
+
+    def usable_weight(self, points):
+        """(n,) float: the trilinear weight of the usable corners of each point's cell, 0 in
+        a part thinner than a voxel (no usable voxel near) and 1 deep inside; continuous."""
+        g = self.grid
+        u = (np.asarray(points, dtype=np.float64).reshape(-1, 3) - g.origin) / g.spacing
+        base = np.floor(u).astype(np.int64)
+        frac = u - base
+        corners = np.array([[(c >> 2) & 1, (c >> 1) & 1, c & 1] for c in range(8)])
+        ijk = base[:, None, :] + corners[None]
+        w = np.prod(np.where(corners[None], frac[:, None, :], 1.0 - frac[:, None, :]), axis=2)
+        valid = np.all((ijk >= 0) & (ijk < np.array(g.shape)), axis=2)
+        hit = np.zeros(valid.shape, dtype=bool)
+        hit[valid] = self.usable[tuple(ijk[valid].T)]
+        return np.sum(w * hit, axis=1)
+
     def _same_side_weights(self, P, ijk, w, samples=(0.25, 0.5, 0.75)):
         """Corner weights (p, 8) of points ``P`` (p, 3) with the corners ``ijk`` (p, 8, 3) that
         a straight segment from the point cannot reach inside the shape set to zero."""
@@ -316,6 +341,180 @@ def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
                        surface=(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64)))
 
 
+#: A sphere takes part in a route to the points within this many of its medial radii of its
+#: centre that it sees (the segment stays inside the shape).
+ROUTE_REACH = 2.0
+#: Below the first usable density (:meth:`VoxelDomain.usable_density`) a point takes its
+#: distances from the paths through the spheres, above the second from the grid: a flat
+#: surface the grid resolves sits at about 0.5, a part thinner than a voxel near 0.
+THIN_DENSITY = (0.02, 0.08)
+
+
+def segments_clear(V, F, A, B, chunk=500_000):
+    """(k,) bool: whether the segments from A (k, 3) to B (k, 3) cross none of the surface's
+    triangles before their end: rays cast through libigl's AABB tree (exact where samples
+    along a segment can step over a slit). Each segment is cast twice, with two slightly
+    different directions, so that a ray through a mesh edge, which can miss both triangles,
+    does not pass for clear."""
+    import igl
+
+    out = np.ones(A.shape[0], dtype=bool)
+    if A.shape[0] == 0:
+        return out
+    tree = igl.AABB()
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    tree.init(V, F)
+    jitter = 1e-7 * float(np.linalg.norm(np.ptp(V, axis=0)))
+    for s in range(0, A.shape[0], chunk):
+        a, b = A[s:s + chunk], B[s:s + chunk]
+        for sign in (1.0, -1.0):
+            shift = sign * jitter * np.array([0.5773, -0.3162, 0.7529])
+            d = b + shift - a
+            face, t, _ = tree.intersect_ray_first(V, F, np.ascontiguousarray(a), np.ascontiguousarray(d))
+            out[s:s + chunk] &= (face < 0) | (t >= 1.0 - 1e-6)  # a hit at the end: B on the surface
+    return out
+
+
+def sphere_contacts(sphere_centers, medial_radii, P, V, F):
+    """The pairs (sphere b, point i) with point ``P[i]`` within :data:`ROUTE_REACH` medial
+    radii of sphere b's centre and seen from it (no triangle in between): ``(b, i, length)``
+    arrays."""
+    from scipy.spatial import cKDTree
+
+    if P.shape[0] == 0 or sphere_centers.shape[0] == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    lists = cKDTree(P).query_ball_point(sphere_centers, ROUTE_REACH * medial_radii)
+    b = np.repeat(np.arange(sphere_centers.shape[0]), [len(x) for x in lists])
+    i = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists]) if b.size else np.zeros(0, np.int64)
+    keep = segments_clear(V, F, sphere_centers[b], P[i])
+    b, i = b[keep], i[keep]
+    return b, i, np.linalg.norm(P[i] - sphere_centers[b], axis=1)
+
+
+@dataclass
+class SphereRoutes:
+    """Interior paths through the chain of spheres, for parts the voxel grid cannot carry.
+
+    A part thinner than a voxel (a leg, a tail, a horn at the default resolution) holds few or
+    no usable voxels, and those it holds may be cut off from the rest: a front or heat started
+    in the body never reaches them (or leaves them with a neighbour's values). The spheres
+    cover every part, and two overlapping medial balls are joined by a segment inside the
+    shape, so shortest paths through the spheres reach where the grid does not.
+
+    Attributes
+    ----------
+    centers : (nb, 3) float64 array
+        Sphere centres.
+    medial : (nb,) float64 array
+        Their distance to the surface.
+    D : (m, nb) float32 array
+        Each IRBF centre's interior distance to each sphere centre.
+    """
+
+    centers: np.ndarray
+    medial: np.ndarray
+    D: np.ndarray
+
+    def detours_at(self, P, V, F, origins):
+        """Detours (n, m) at points P (n, 3) through the spheres that see them, for IRBF
+        centres ``origins`` (m, 3): each sphere's detour (its path length less the straight
+        line from the centre) blended with a weight falling smoothly to zero at
+        :data:`ROUTE_REACH` medial radii, so it moves smoothly from sphere to sphere; and (n,)
+        bool, whether any sphere sees the point."""
+        b, i, length = sphere_contacts(self.centers, self.medial, P, V, F)
+        w = np.clip(1.0 - (length / (ROUTE_REACH * self.medial[b])) ** 2, 0.0, None) ** 2 + 1e-12
+        total = np.bincount(i, w, minlength=P.shape[0])
+        sphere_detour = np.maximum(self.D.astype(np.float64)
+                                   - pairwise_distances(self.centers, origins).T, 0.0)  # (m, nb)
+        out = np.zeros((P.shape[0], self.D.shape[0]))
+        np.add.at(out, i, (sphere_detour[:, b] * w[None, :]).T)
+        seen = total > 0
+        out[seen] /= total[seen, None]
+        return out, seen & np.all(np.isfinite(out), axis=1)
+
+    def to_arrays(self, prefix="routes_"):
+        return {prefix + "centers": self.centers, prefix + "medial": self.medial, prefix + "D": self.D}
+
+    @staticmethod
+    def from_arrays(arrays, prefix="routes_"):
+        if prefix + "D" not in arrays:
+            return None
+        return SphereRoutes(np.asarray(arrays[prefix + "centers"], dtype=np.float64),
+                            np.asarray(arrays[prefix + "medial"], dtype=np.float64),
+                            np.asarray(arrays[prefix + "D"], dtype=np.float32))
+
+
+def route_through_spheres(values, centers, domain, spheres, V, F):
+    """Shortest paths through the spheres joined to the grid's distances.
+
+    Parameters
+    ----------
+    values : (m, nu) float array
+        A grid method's distances from each centre to the usable voxels (updated in place
+        where a path through the spheres is shorter: voxels cut off from the centre's front).
+    centers : (m, 3) float64 array
+    domain : VoxelDomain
+    spheres : Spheres
+    V, F : the surface.
+
+    Returns
+    -------
+    SphereRoutes
+    """
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
+
+    from ..volume import unsigned_distance
+
+    C = np.asarray(spheres.centers, dtype=np.float64)
+    nb, m = C.shape[0], centers.shape[0]
+    medial = unsigned_distance(V, F, C)
+    P = domain.usable_centers()
+    vb, vi, vlen = sphere_contacts(C, medial, P, V, F)              # spheres <-> voxels
+    cb, ci, clen = sphere_contacts(C, medial, centers, V, F)        # spheres <-> IRBF centres
+    # Overlapping medial balls: the segment between their centres lies in their union.
+    from scipy.spatial import cKDTree
+
+    pairs = cKDTree(C).query_pairs(2.0 * float(medial.max()) + 1e-12, output_type="ndarray")
+    if pairs.size:
+        gap = np.linalg.norm(C[pairs[:, 0]] - C[pairs[:, 1]], axis=1)
+        pairs, gap = pairs[gap <= medial[pairs[:, 0]] + medial[pairs[:, 1]]], \
+            gap[gap <= medial[pairs[:, 0]] + medial[pairs[:, 1]]]
+    else:
+        gap = np.zeros(0)
+    # Graph of the spheres plus one source node (index nb) whose edges carry each centre's
+    # entry lengths: only those change from centre to centre.
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.full(nb, nb)]) if pairs.size else np.full(nb, nb)
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(nb)]) if pairs.size else np.arange(nb)
+    D = np.empty((m, nb), dtype=np.float32)
+    order = np.argsort(vb, kind="stable")
+    vb, vi, vlen = vb[order], vi[order], vlen[order]
+    starts = np.searchsorted(vb, np.arange(nb))
+    has_voxel = np.diff(np.append(starts, vb.size)) > 0
+    for j in range(m):
+        entry = np.full(nb, np.inf)
+        if vb.size:
+            via = values[j, vi] + vlen
+            reduced = np.minimum.reduceat(via, np.minimum(starts, vb.size - 1))
+            entry[has_voxel] = reduced[has_voxel]
+        mine = ci == j
+        np.minimum.at(entry, cb[mine], clen[mine])
+        finite = np.isfinite(entry)
+        if not finite.any():
+            D[j] = np.inf
+            continue
+        weights = np.concatenate([gap, gap, np.where(finite, entry, 0.0)]) if pairs.size else \
+            np.where(finite, entry, 0.0)
+        keep = np.concatenate([np.ones(2 * gap.size, bool), finite]) if pairs.size else finite
+        graph = sp.csr_matrix((weights[keep] + 1e-30, (rows[keep], cols[keep])), shape=(nb + 1, nb + 1))
+        D[j] = dijkstra(graph, directed=True, indices=nb)[:nb]
+        if vb.size:  # voxels cut off from the front take the path through the spheres
+            reach = D[j, vb].astype(np.float64) + vlen
+            np.minimum.at(values[j], vi, reach)
+    return SphereRoutes(C, medial, D)
+
+
 class DetourDistance:
     """Shared evaluation of the grid methods: ``d(p, c) = |p - c| + detour_c(p)``.
 
@@ -326,6 +525,8 @@ class DetourDistance:
     onto posed surfaces as rings at voxel spacing (surface ARAP energy of the survey cylinder
     0.21 against 0.03 with Euclidean distances).
     """
+
+    routes = None
 
     def _set_detour(self, domain, values_usable, sources, sigma=1.0):
         """Store the detour fields from grid distances (m, nu) on the usable voxels.
@@ -350,13 +551,34 @@ class DetourDistance:
         self.fields = domain.fill_from_usable(detour.astype(np.float32))
 
     def __call__(self, points):
-        """Distances (n, m) from every centre to ``points`` (n, 3)."""
-        P = np.asarray(points, dtype=np.float64)
-        return pairwise_distances(P, self.centers) + self.domain.sample(self.fields, P, grow=False)
+        """Distances (n, m) from every centre to ``points`` (n, 3). Where the grid holds no
+        usable voxel next to a point (a part thinner than a voxel), the paths through the
+        spheres that see it stand in (:class:`SphereRoutes`)."""
+        P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = pairwise_distances(P, self.centers) + self.domain.sample(self.fields, P, grow=False)
+        if self.routes is not None and self.domain.surface is not None:
+            # Where the grid has next to no usable voxels (a part thinner than a voxel) the
+            # paths through the spheres give the distance, the grid where it is usable
+            # (the surface of any part it resolves), and a smooth blend between.
+            share = np.clip((self.domain.usable_density(P) - THIN_DENSITY[0])
+                            / (THIN_DENSITY[1] - THIN_DENSITY[0]), 0.0, 1.0)
+            candidates = np.flatnonzero(share < 1.0)
+            if candidates.size:
+                V, F = self.domain.surface
+                detour, seen = self.routes.detours_at(P[candidates], V, F, self.centers)
+                straight = pairwise_distances(P[candidates], self.centers)
+                a = share[candidates]
+                a = np.where(seen, a * a * (3.0 - 2.0 * a), 1.0)[:, None]
+                out[candidates] = a * out[candidates] + (1.0 - a) * (straight + np.where(
+                    seen[:, None], detour, 0.0))
+        return out
 
     def to_arrays(self):
         """The distance as a dict of arrays (for the cache)."""
-        return {"centers": self.centers, "fields": self.fields, **self.domain.to_arrays()}
+        arrays = {"centers": self.centers, "fields": self.fields, **self.domain.to_arrays()}
+        if self.routes is not None:
+            arrays.update(self.routes.to_arrays())
+        return arrays
 
     @classmethod
     def from_arrays(cls, arrays, surface=None):
@@ -366,6 +588,7 @@ class DetourDistance:
         obj.centers = np.asarray(arrays["centers"], dtype=np.float64)
         obj.domain = VoxelDomain.from_arrays(arrays, surface)
         obj.fields = np.asarray(arrays["fields"])
+        obj.routes = SphereRoutes.from_arrays(arrays)
         return obj
 
 

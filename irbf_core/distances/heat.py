@@ -14,14 +14,8 @@ from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
 from ..errors import IRBFError
-from .grid import (
-    UNREACHABLE,
-    DetourDistance,
-    compact_index,
-    grid_with_at_most,
-    make_domain,
-    source_voxels,
-)
+from .grid import (UNREACHABLE, DetourDistance, compact_index, grid_with_at_most, make_domain,
+                   route_through_spheres, source_voxels)
 
 
 def _axis_edges(domain):
@@ -194,6 +188,8 @@ class HeatDistance(DetourDistance):
     centers : (m, 3) float64 array
     grid : InteriorGrid
     progress : callable or None
+    spheres : Spheres or None
+        Paths through them reach parts thinner than a voxel.
     time_factor : float
         ``t = (time_factor * h)^2`` with h the voxel size; 0.5 by measurement against ground
         truth (docs/distances.md).
@@ -204,7 +200,7 @@ class HeatDistance(DetourDistance):
 
     name = "heat"
 
-    def __init__(self, V, F, centers, grid=None, progress=None, time_factor=0.5,
+    def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, time_factor=0.5,
                  max_voxels=20000):
         if grid is None:
             raise IRBFError("heat needs the interior grid")
@@ -212,6 +208,8 @@ class HeatDistance(DetourDistance):
         self.centers = np.asarray(centers, dtype=np.float64)
         domain = make_domain(grid, V, F)
         values, sources = heat_grid_distances(domain, self.centers, time_factor, progress)
+        if spheres is not None:
+            self.routes = route_through_spheres(values, self.centers, domain, spheres, V, F)
         self._set_detour(domain, values, sources)
         if progress is not None:
             progress(1.0)

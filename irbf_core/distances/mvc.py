@@ -1,100 +1,177 @@
 """Interior distance from barycentric coordinates (Rustamov, Lipman & Funkhouser 2009).
 
-1. A reduced boundary: the surface of the (slit-aware) voxel interior by marching cubes,
-   decimated to about ``boundary_faces`` triangles. It is closed and manifold whatever the
-   input was (open, several parts), which mean value coordinates need.
+1. A reduced boundary: the shape's own surface, decimated to about ``boundary_faces``
+   triangles, when it is closed and decimation keeps it closed with every part; otherwise the
+   surface of the (slit-aware) voxel interior by marching cubes, decimated. Either is closed,
+   which mean value coordinates need.
 2. A boundary distance between its vertices: shortest paths in the visibility graph (two
    vertices are joined when the segment between them stays inside), i.e. interior geodesics
    restricted to the boundary.
-3. An embedding ``f_i`` of the boundary vertices by classical MDS of those distances.
-4. Its extension inside with 3D mean value coordinates (Ju, Schaefer & Warren 2005):
-   ``F(p) = sum_i lambda_i(p) f_i``, and ``d_I(p, q) = ||F(p) - F(q)||``.
+3. Each centre's distance to every boundary vertex: to a vertex it sees, then along the
+   graph's shortest paths.
+4. Its extension inside with 3D mean value coordinates (Ju, Schaefer & Warren 2005).
 
-MVC reproduce linear functions, so in a convex solid (where the boundary distance is Euclidean
-and MDS returns the positions) the result is exactly the Euclidean distance.
+The interpolated quantity is each centre's *detour* at the boundary vertices (its interior
+distance there less the straight line), evaluated exactly (a compiled kernel over the reduced
+boundary's faces) at the usable voxels and stored, like the other volume methods, as a detour
+field over the exact straight line (:class:`~irbf_core.distances.grid.DetourDistance`). In a
+convex solid every detour is zero: the result is exactly the Euclidean distance.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
+from scipy.spatial import cKDTree
 
 from ..errors import IRBFError
-from ..topology import connected_parts
+from ..topology import boundary_edge_count, connected_parts
 from .euclidean import pairwise_distances
-from .grid import UNREACHABLE, VoxelDomain, grid_with_at_most, make_domain
+from .grid import (UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, route_through_spheres,
+                   source_voxels)
 
 _EPS = 1e-9
 
 
-def mean_value_coordinates(P, V, F, chunk=128):
-    """3D mean value coordinates of points with respect to a closed triangle mesh.
+@numba.njit(cache=True, parallel=True, fastmath=True)
+def _mvc_weights_kernel(P, V, F, part, face_start, out):
+    """Normalised mean value weights ``out`` (n, nv) of points P: a dense row per point."""
+    for p in numba.prange(P.shape[0]):
+        x0, x1, x2 = P[p, 0], P[p, 1], P[p, 2]
+        total = 0.0
+        done = False
+        d = np.empty(3)
+        u = np.empty((3, 3))
+        theta = np.empty(3)
+        c = np.empty(3)
+        s = np.empty(3)
+        sn = np.empty(3)
+        cs = np.empty(3)
+        w = np.empty(3)
+        for t in range(face_start[part[p]], face_start[part[p] + 1]):
+            for i in range(3):
+                vi = F[t, i]
+                a0, a1, a2 = V[vi, 0] - x0, V[vi, 1] - x1, V[vi, 2] - x2
+                d[i] = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+                if d[i] < _EPS:  # at a vertex: that vertex only
+                    out[p, :] = 0.0
+                    out[p, vi] = 1.0
+                    done = True
+                    break
+                u[i, 0], u[i, 1], u[i, 2] = a0 / d[i], a1 / d[i], a2 / d[i]
+            if done:
+                break
+            h = 0.0
+            for i in range(3):
+                n, q = (i + 1) % 3, (i + 2) % 3
+                l0, l1, l2 = u[n, 0] - u[q, 0], u[n, 1] - u[q, 1], u[n, 2] - u[q, 2]
+                half = min(0.5 * np.sqrt(l0 * l0 + l1 * l1 + l2 * l2), 1.0)
+                theta[i] = 2.0 * np.arcsin(half)
+                sn[i] = 2.0 * half * np.sqrt(max(1.0 - half * half, 0.0))
+                cs[i] = 1.0 - 2.0 * half * half
+                h += 0.5 * theta[i]
+            if np.pi - h < 1e-7:  # on the triangle: its barycentric weights only
+                out[p, :] = 0.0
+                bsum = 0.0
+                for i in range(3):
+                    n, q = (i + 1) % 3, (i + 2) % 3
+                    bsum += sn[i] * d[q] * d[n]
+                for i in range(3):
+                    n, q = (i + 1) % 3, (i + 2) % 3
+                    out[p, F[t, i]] += sn[i] * d[q] * d[n] / bsum
+                done = True
+                break
+            det = (u[0, 0] * (u[1, 1] * u[2, 2] - u[1, 2] * u[2, 1])
+                   - u[0, 1] * (u[1, 0] * u[2, 2] - u[1, 2] * u[2, 0])
+                   + u[0, 2] * (u[1, 0] * u[2, 1] - u[1, 1] * u[2, 0]))
+            sign = 1.0 if det >= 0.0 else -1.0
+            coplanar = False
+            sin_h, cos_h = np.sin(h), np.cos(h)
+            for i in range(3):
+                n, q = (i + 1) % 3, (i + 2) % 3
+                c[i] = 2.0 * sin_h * (sin_h * cs[i] - cos_h * sn[i]) / (sn[n] * sn[q]) - 1.0
+                s[i] = sign * np.sqrt(max(1.0 - c[i] * c[i], 0.0))
+                if abs(s[i]) <= _EPS:
+                    coplanar = True
+            if coplanar:
+                continue
+            ok = True
+            for i in range(3):
+                n, q = (i + 1) % 3, (i + 2) % 3
+                w[i] = (theta[i] - c[n] * theta[q] - c[q] * theta[n]) / (d[i] * sn[n] * s[q])
+                if not np.isfinite(w[i]):
+                    ok = False
+            if not ok:
+                continue
+            for i in range(3):
+                total += w[i]
+                out[p, F[t, i]] += w[i]
+        if not done and total != 0.0:
+            for j in range(out.shape[1]):
+                out[p, j] /= total
 
-    Parameters
-    ----------
-    P : (n, 3) float64 array
-    V : (nv, 3) float64 array
-    F : (nf, 3) int array
-        A closed surface.
-    chunk : int
-        Points per vectorised block (memory ~ chunk * nf * 100 bytes).
 
-    Returns
-    -------
-    (n, nv) float64 array
-        Rows sum to one and reproduce linear functions: ``lambda @ V == P``.
-    """
-    P = np.asarray(P, dtype=np.float64)
-    V = np.asarray(V, dtype=np.float64)
+def _face_ranges(n_points, F, part_of_point, part_of_face):
+    """Faces sorted by part, each part's range of them, and each point's part."""
+    if part_of_face is None:
+        return F, np.array([0, F.shape[0]]), np.zeros(n_points, dtype=np.int64)
+    order = np.argsort(part_of_face, kind="stable")
+    counts = np.bincount(part_of_face, minlength=int(part_of_face.max()) + 1)
+    return (np.ascontiguousarray(F[order]), np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+            np.asarray(part_of_point, dtype=np.int64))
+
+
+def mvc_weights(P, V, F, part_of_point=None, part_of_face=None):
+    """Mean value coordinates (n, nv) of points P (n, 3) with respect to the closed mesh
+    (V, F). With ``part_of_point`` (n,) and ``part_of_face`` (nf,), each point only sees the
+    faces of its own part (a closed surface of several parts)."""
+    P = np.ascontiguousarray(P, dtype=np.float64).reshape(-1, 3)
+    V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
-    nv, nf = V.shape[0], F.shape[0]
-    T = V[F]  # (nf, 3, 3)
-    scatter = sp.csr_matrix((np.ones(3 * nf), (np.arange(3 * nf), F.reshape(-1))), shape=(3 * nf, nv))
-    out = np.empty((P.shape[0], nv))
-    nxt, prv = [1, 2, 0], [2, 0, 1]
-    for s in range(0, P.shape[0], chunk):
-        x = P[s:s + chunk]
-        U = T[None] - x[:, None, None, :]               # (c, nf, 3, 3)
-        d = np.linalg.norm(U, axis=3)                   # (c, nf, 3)
-        at_vertex = d < _EPS
-        d = np.maximum(d, _EPS)
-        u = U / d[..., None]
-        l = np.linalg.norm(u[:, :, nxt] - u[:, :, prv], axis=3)
-        theta = 2.0 * np.arcsin(np.clip(l / 2.0, 0.0, 1.0))
-        h = theta.sum(axis=2) / 2.0                     # (c, nf)
-        sin_t = np.sin(theta)
-        on_face = np.pi - h < 1e-7
-        with np.errstate(divide="ignore", invalid="ignore"):
-            c = (2.0 * np.sin(h)[..., None] * np.sin(h[..., None] - theta)
-                 / (sin_t[:, :, nxt] * sin_t[:, :, prv])) - 1.0
-            # det(u) as the triple product u0 . (u1 x u2): LAPACK per 3x3 took 2.5 s here.
-            sign = np.sign(np.einsum("cfk,cfk->cf", u[:, :, 0], np.cross(u[:, :, 1], u[:, :, 2])))[..., None]
-            s_ = sign * np.sqrt(np.maximum(1.0 - c * c, 0.0))
-            w = ((theta - c[:, :, nxt] * theta[:, :, prv] - c[:, :, prv] * theta[:, :, nxt])
-                 / (d * sin_t[:, :, nxt] * s_[:, :, prv]))
-        coplanar = np.any(np.abs(s_) <= _EPS, axis=2)   # x in the plane, outside the triangle
-        w = np.where((coplanar & ~on_face)[..., None], 0.0, w)
-        # x on a triangle: barycentric weights of that triangle only.
-        bary = sin_t * d[:, :, prv] * d[:, :, nxt]
-        w = np.where(on_face[..., None], bary, w)
-        w = np.where(np.isfinite(w), w, 0.0)
-        W = (scatter.T @ w.reshape(w.shape[0], -1).T).T  # (c, nv)
-        special = on_face.any(axis=1) | at_vertex.any(axis=(1, 2))
-        if special.any():
-            for r in np.flatnonzero(special):
-                row = np.zeros(nv)
-                if at_vertex[r].any():
-                    f, k = np.argwhere(at_vertex[r])[0]
-                    row[F[f, k]] = 1.0
-                else:
-                    f = np.flatnonzero(on_face[r])[0]
-                    row[F[f]] = bary[r, f]
-                W[r] = row
-        out[s:s + chunk] = W / W.sum(axis=1, keepdims=True)
+    faces, start, part = _face_ranges(P.shape[0], F, part_of_point, part_of_face)
+    out = np.zeros((P.shape[0], V.shape[0]))
+    _mvc_weights_kernel(P, V, faces, part, start, out)
     return out
 
 
-def reduced_boundary(domain, boundary_faces):
+def mean_value_coordinates(P, V, F):
+    """3D mean value coordinates (n, nv) of points P (n, 3) with respect to a closed triangle
+    mesh (V, F) (small meshes: a dense result). Rows sum to one and reproduce linear functions:
+    ``lambda @ V == P``."""
+    return mvc_weights(P, V, F)
+
+
+def _closed_manifold(V, F):
+    import igl
+
+    if F.shape[0] < 4 or boundary_edge_count(F) != 0:
+        return False
+    return bool(igl.is_edge_manifold(np.ascontiguousarray(F, dtype=np.int64))[0])
+
+
+def reduced_boundary(V, F, grid, boundary_faces):
+    """A closed surface (BV, BF) of about ``boundary_faces`` triangles standing for (V, F):
+    the surface itself decimated, when it is closed and stays closed with all its parts;
+    otherwise the surface of the slit-aware voxel interior of ``grid``, decimated."""
+    from ..shapes import decimate
+
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    if _closed_manifold(V, F):
+        if F.shape[0] <= boundary_faces:
+            return V, F
+        try:
+            U, G = decimate(V, F, boundary_faces, closed=True)
+            parts = lambda n, T: int(connected_parts(n, T)[np.unique(T)].max()) + 1  # noqa: E731
+            if boundary_edge_count(G) == 0 and parts(U.shape[0], G) == parts(V.shape[0], F):
+                return U, G
+        except Exception:  # decimation refuses some inputs: fall back to the voxel boundary
+            pass
+    return voxel_boundary(make_domain(grid, V, F), boundary_faces)
+
+
+def voxel_boundary(domain, boundary_faces):
     """Closed surface (V, F) of the usable voxels, decimated to about ``boundary_faces``."""
     import igl
     from skimage.measure import marching_cubes
@@ -114,42 +191,110 @@ def reduced_boundary(domain, boundary_faces):
     return mv, mf
 
 
-def visibility_distances(BV, BF, samples=6, inside_threshold=0.4):
-    """All-pairs shortest paths (nb, nb) through the segments between boundary vertices that
-    stay inside the surface (BV, BF); ``inf`` between parts that do not connect."""
+def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
+    """(k,) bool: whether the segments between points A (k, 3) and B (k, 3) of the surface
+    (V, F) run inside it.
+
+    Two tests, both needed: no triangle crossed between the ends (rays cast through libigl's
+    AABB tree, :func:`~irbf_core.distances.grid.segments_clear`; samples along a segment can
+    step over a slit), and the winding number above ``inside_threshold`` at ``samples`` points
+    along it (a segment across a concavity crosses nothing yet runs outside, and a ray that
+    grazes a mesh edge can miss both triangles). Segments along the surface (winding number
+    1/2) count as inside.
+    """
     import igl
 
+    from .grid import segments_clear
+
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    F = np.ascontiguousarray(F, dtype=np.int64)
+    ts = (np.arange(samples) + 1.0) / (samples + 1.0)
+    out = np.zeros(A.shape[0], dtype=bool)
+    eps = 1e-6
+    for s in range(0, A.shape[0], chunk):
+        a, b = A[s:s + chunk], B[s:s + chunk]
+        d = b - a
+        clear = segments_clear(V, F, a + eps * d, b - eps * d)
+        Q = (a[:, None] + ts[None, :, None] * d[:, None]).reshape(-1, 3)
+        w = igl.fast_winding_number(V, F, Q).reshape(-1, samples)
+        out[s:s + chunk] = clear & np.all(np.abs(w) > inside_threshold, axis=1)
+    return out
+
+
+def visibility_distances(BV, BF):
+    """All-pairs shortest paths (nb, nb) through the segments between boundary vertices that
+    run inside the surface (BV, BF) (:func:`visible_between`); ``inf`` between parts that do
+    not connect."""
     n = BV.shape[0]
     I, J = np.triu_indices(n, 1)
-    ts = (np.arange(samples) + 1.0) / (samples + 1.0)
-    visible = np.ones(I.size, dtype=bool)
-    step = 200000
-    for s in range(0, I.size, step):
-        a, b = BV[I[s:s + step]], BV[J[s:s + step]]
-        Q = (a[:, None] + ts[None, :, None] * (b - a)[:, None]).reshape(-1, 3)
-        w = igl.fast_winding_number(BV, BF, Q).reshape(-1, samples)
-        # Segments along the surface see w = 0.5: the lenient threshold keeps them; a gap
-        # between parts gives w near 0.
-        visible[s:s + step] = np.all(np.abs(w) > inside_threshold, axis=1)
+    visible = visible_between(BV, BF, BV[I], BV[J])
     length = np.linalg.norm(BV[I] - BV[J], axis=1)
     G = sp.csr_matrix((length[visible], (I[visible], J[visible])), shape=(n, n))
     return csgraph.shortest_path(G, method="D", directed=False)
 
 
-def mds_embedding(D, max_dims=32, rel_tol=1e-6):
-    """Classical MDS of a distance matrix (n, n) with finite entries: (n, k) coordinates."""
-    n = D.shape[0]
-    J = np.eye(n) - 1.0 / n
-    B = -0.5 * J @ (D * D) @ J
-    values, vectors = np.linalg.eigh(B)
-    order = np.argsort(values)[::-1][:max_dims]
-    values, vectors = values[order], vectors[:, order]
-    keep = values > rel_tol * values[0]
-    return vectors[:, keep] * np.sqrt(values[keep])
+def centre_visibility(centers, BV, BF):
+    """(m, nb) bool: which boundary vertices each centre sees. A centre lies on the shape's
+    surface, a little off the reduced boundary; it looks from its nearest point on the reduced
+    boundary."""
+    import igl
+
+    _, _, foot = igl.point_mesh_squared_distance(np.asarray(centers, dtype=np.float64), BV, BF)
+    m, nb = centers.shape[0], BV.shape[0]
+    I = np.repeat(np.arange(m), nb)
+    J = np.tile(np.arange(nb), m)
+    return visible_between(BV, BF, foot[I], BV[J]).reshape(m, nb)
 
 
-class MVCDistance:
-    """Interior distance by barycentric embedding (see the module docstring).
+def boundary_detours(centers, BV, G, visible, part_of_center, part_of_vertex):
+    """Detours (nb, m): each centre's interior distance to every boundary vertex, less the
+    straight line. The path leaves the centre to a vertex it sees, then follows the
+    visibility graph's shortest paths ``G`` (nb, nb). Vertices of another part get
+    :data:`UNREACHABLE`."""
+    m, nb = centers.shape[0], BV.shape[0]
+    straight = pairwise_distances(BV, centers)  # (nb, m)
+    out = np.empty((nb, m))
+    for j in range(m):
+        seen = np.flatnonzero(visible[j])
+        if seen.size == 0:  # sees nothing (a centre on a crease of the reduced boundary)
+            seen = np.array([int(np.argmin(straight[:, j]))])
+        reach = (straight[seen, j][:, None] + G[seen]).min(axis=0)
+        detour = np.maximum(reach - straight[:, j], 0.0)
+        other = part_of_vertex != part_of_center[j]
+        out[:, j] = np.where(np.isfinite(detour) & ~other, detour, UNREACHABLE)
+    return out
+
+
+def boundary_detour_at(P, BV, BF, detours, part_of_vertex, part_of_point, chunk=2048):
+    """Mean value interpolation (n, m) at points P (n, 3) of boundary detours (nb, m).
+
+    Outside the reduced boundary (where decimation moved the surface inwards past a point)
+    mean value weights extrapolate badly; there the interpolant is continued by its value at
+    the nearest boundary point: the barycentric blend of that face.
+    """
+    import igl
+
+    part_of_face = part_of_vertex[BF[:, 0]]
+    outside = np.abs(igl.fast_winding_number(BV, BF, P)) < 0.5
+    out = np.empty((P.shape[0], detours.shape[1]))
+    inside = np.flatnonzero(~outside)
+    for s in range(0, inside.size, chunk):
+        rows = inside[s:s + chunk]
+        out[rows] = mvc_weights(P[rows], BV, BF, part_of_point[rows], part_of_face) @ detours
+    rows = np.flatnonzero(outside)
+    if rows.size:
+        _, face, Q = igl.point_mesh_squared_distance(P[rows], BV, BF)
+        T = BV[BF[face]]
+        bary = igl.barycentric_coordinates(Q, T[:, 0].copy(), T[:, 1].copy(), T[:, 2].copy())
+        out[rows] = np.einsum("pk,pkm->pm", bary, detours[BF[face]])
+    return np.maximum(out, 0.0)
+
+
+class MVCDistance(DetourDistance):
+    """Interior distance by barycentric coordinates (see the module docstring), on the voxel
+    grid like the other volume methods: the mean value interpolation of the centres' boundary
+    detours is evaluated at the usable voxels and stored as a detour field
+    (:class:`DetourDistance`), which keeps straight paths exact and slits closed.
 
     Parameters
     ----------
@@ -157,94 +302,47 @@ class MVCDistance:
     centers : (m, 3) float64 array
     grid : InteriorGrid
     progress : callable or None
+    spheres : Spheres or None
+        Paths through them reach parts thinner than a voxel.
     boundary_faces : int
-        Size of the reduced boundary.
+        Size of the reduced boundary (the cost of the interpolation grows with it).
     max_voxels : int
-        The embedding is evaluated on the voxels of a grid with at most this many inside
-        voxels (coarser than the main grid when needed) and interpolated from there.
+        The interpolation runs on a grid of at most about this many inside voxels.
     """
 
     name = "mvc"
 
-    def __init__(self, V, F, centers, grid=None, progress=None, boundary_faces=1500,
-                 max_voxels=6000):
+    def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, boundary_faces=2000,
+                 max_voxels=20000):
         if grid is None:
             raise IRBFError("mvc needs the interior grid")
-        # MVC cost grows with voxels x boundary faces: a coarser grid of its own.
-        grid = grid_with_at_most(grid, V, F, max_voxels)
-        self.domain = d = make_domain(grid, V, F)
-        BV, BF = reduced_boundary(d, boundary_faces)
+        V = np.asarray(V, dtype=np.float64)
+        F = np.asarray(F, dtype=np.int64)
+        self.centers = np.asarray(centers, dtype=np.float64)
+        # The interpolation costs voxels x boundary faces: a coarser grid of its own, as the
+        # heat method has (parts it does not resolve go through the spheres).
+        domain = make_domain(grid_with_at_most(grid, V, F, max_voxels), V, F)
+        BV, BF = (np.asarray(a) for a in reduced_boundary(V, F, grid, boundary_faces))
+        BV, BF = BV.astype(np.float64), BF.astype(np.int64)
         if progress is not None:
             progress(0.05)
-        # Parts of the reduced boundary: each part is embedded on its own, and parts are set
-        # UNREACHABLE apart along extra axes.
         part_of_vertex = connected_parts(BV.shape[0], BF)
-        n_parts = int(part_of_vertex.max()) + 1
-        D = visibility_distances(BV, BF)
+        G = visibility_distances(BV, BF)
         if progress is not None:
-            progress(0.25)
-        blocks, dims = [], 0
-        for k in range(n_parts):
-            idx = np.flatnonzero(part_of_vertex == k)
-            Dk = D[np.ix_(idx, idx)]
-            Dk = np.where(np.isfinite(Dk), Dk, Dk[np.isfinite(Dk)].max(initial=0.0) * 2.0)
-            Ek = mds_embedding(Dk)
-            blocks.append((idx, Ek))
-            dims = max(dims, Ek.shape[1])
-        f = np.zeros((BV.shape[0], dims + (n_parts if n_parts > 1 else 0)))
-        for k, (idx, Ek) in enumerate(blocks):
-            f[np.ix_(idx, np.arange(Ek.shape[1]))] = Ek
-            if n_parts > 1:
-                f[idx, dims + k] = UNREACHABLE / np.sqrt(2.0)
-        # Evaluated on the usable voxels only (inside the reduced boundary, where MVC
-        # interpolate); VoxelDomain.fill_from_usable gives the other active voxels.
-        P = d.grid.voxel_centers(d.active_ijk[d.usable_mask_compact()])
-
-        if n_parts > 1:
-            # The part of the nearest boundary vertex: unambiguous, where a winding number is
-            # not for voxels that decimation left just outside the reduced boundary.
-            from scipy.spatial import cKDTree
-
-            part_of_point = part_of_vertex[cKDTree(BV).query(P)[1]]
-        else:
-            part_of_point = np.zeros(P.shape[0], dtype=np.int64)
-        embedding = np.empty((P.shape[0], f.shape[1]))
-        for k in range(n_parts):
-            rows = np.flatnonzero(part_of_point == k)
-            faces = BF[part_of_vertex[BF[:, 0]] == k]
-            used = np.unique(faces)
-            local = np.full(BV.shape[0], -1, dtype=np.int64)
-            local[used] = np.arange(used.size)
-            for s in range(0, rows.size, 2048):
-                r = rows[s:s + 2048]
-                lam = mean_value_coordinates(P[r], BV[used], local[faces])
-                embedding[r] = lam @ f[used]
-                if progress is not None:
-                    progress(0.25 + 0.7 * min(1.0, (s + r.size) / max(P.shape[0], 1)))
-        self.fields = d.fill_from_usable(embedding.T)  # (k, na)
-        self.centers = np.asarray(centers, dtype=np.float64)
-        self.center_embedding = d.sample(self.fields, self.centers, grow=False)
-        self.boundary = (BV, BF)
+            progress(0.4)
+        visible = centre_visibility(self.centers, BV, BF)
+        nearest = cKDTree(BV)
+        detours = boundary_detours(self.centers, BV, G, visible,
+                                   part_of_vertex[nearest.query(self.centers)[1]], part_of_vertex)
+        P = domain.usable_centers()
+        values = pairwise_distances(P, self.centers) + boundary_detour_at(
+            P, BV, BF, detours, part_of_vertex, part_of_vertex[nearest.query(P)[1]])
+        if progress is not None:
+            progress(0.9)
+        _, sources = source_voxels(domain, self.centers)
+        values = values.T
+        if spheres is not None:
+            self.routes = route_through_spheres(values, self.centers, domain, spheres, V, F)
+        self._set_detour(domain, values.astype(np.float32), sources)
         if progress is not None:
             progress(1.0)
-
-    def __call__(self, points):
-        """Distances (n, m) from every centre to ``points`` (n, 3)."""
-        return pairwise_distances(self.domain.sample(self.fields, points, grow=False),
-                                  self.center_embedding)
-
-    def to_arrays(self):
-        """The distance as a dict of arrays (for the cache; the reduced boundary is not kept)."""
-        return {"centers": self.centers, "fields": self.fields,
-                "center_embedding": self.center_embedding, **self.domain.to_arrays()}
-
-    @classmethod
-    def from_arrays(cls, arrays, surface=None):
-        """Inverse of :meth:`to_arrays`; ``surface`` as for the grid methods."""
-        obj = cls.__new__(cls)
-        obj.centers = np.asarray(arrays["centers"], dtype=np.float64)
-        obj.domain = VoxelDomain.from_arrays(arrays, surface)
-        obj.fields = np.asarray(arrays["fields"])
-        obj.center_embedding = np.asarray(arrays["center_embedding"], dtype=np.float64)
-        obj.boundary = None
-        return obj
