@@ -3,6 +3,7 @@
     irbf-editor [MESH | SESSION.json] [--distance NAME] [--no-cache]
 
 Shift+click on the surface adds a handle; dragging a gizmo poses; the panel has the rest.
+The view never writes the model's fields: every action is a model command.
 """
 from __future__ import annotations
 
@@ -15,31 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from irbf_core import IRBFError
-from irbf_core.distances import DISTANCE_METHODS
-from irbf_core.sampling import SAMPLING_METHODS
+from irbf_core import DISTANCE_METHODS, IRBFError, cache_dir
 
+from . import colors, panels, window
+from .keys import KEY_BINDINGS, chord_matches
 from .model import EditorModel
 
 log = logging.getLogger("irbf_editor")
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-DISTANCE_LABELS = {"euclidean": "Euclidean", "fmm": "FMM", "mvc": "MVC", "heat": "Heat"}
-BASE_COLOR = np.array([0.85, 0.78, 0.62])
-HANDLE_COLOR = np.array([0.95, 0.45, 0.1])
-ANCHOR_COLOR = np.array([0.2, 0.45, 0.95])
-SELECTED_COLOR = np.array([1.0, 0.85, 0.1])
-HELP = [
-    ("Shift + click", "add a handle on the surface (region radius in the panel)"),
-    ("drag a gizmo", "move or rotate the selected handle"),
-    ("Alt + click", "select the handle under the cursor"),
-    ("Ctrl + click", "select the sphere under the cursor (spheres shown)"),
-    ("Delete", "delete the selected handle"),
-    ("A", "turn the selected handle into an anchor and back"),
-    ("Ctrl + Z / Ctrl + Y", "undo / redo"),
-    ("Ctrl + S", "save the posed mesh"),
-    ("R", "reset the pose"),
-]
 
 
 def demo_mesh_path(name="creature"):
@@ -47,9 +32,7 @@ def demo_mesh_path(name="creature"):
     path = ASSETS / f"{name}.obj"
     if path.exists():
         return path
-    from irbf_core import save_mesh
-    from irbf_core.cache import cache_dir
-    from irbf_core.shapes import creature, tuning_fork
+    from irbf_core import creature, save_mesh, tuning_fork
 
     out = cache_dir() / f"{name}.obj"
     if not out.exists():
@@ -60,33 +43,25 @@ def demo_mesh_path(name="creature"):
 
 
 class EditorView:
-    """Polyscope structures, gizmos and the panel for one :class:`EditorModel`."""
+    """Polyscope structures, gizmos and the panels for one :class:`EditorModel`."""
 
     def __init__(self, model: EditorModel):
         self.model = model
-        self.region_radius = 0.05      # fraction of the diagonal
-        self.show_spheres = False
-        self.sphere_transparency = 0.35
-        self.show_centers = False
-        self.allow_gizmo_scaling = False
-        self._pending = {}            # slider values not yet applied (applied on release)
         self.expand_all = False       # open every panel section (tests, screenshots)
-        self.path_field = ""
-        self.save_field = ""
-        self.session_field = "session.json"
+        self.fields = {"open": "", "save": "", "session": "", "save_folder": ""}
+        self._pending = {}            # slider values not yet applied (applied on release)
         self.drawn_version = -1
         self.drawn_mesh = None
         self.gizmos = {}               # handle index -> (gizmo, last matrix)
+        self._gizmo_layout = None
         self.dragging = None
         self.trackers = None
+        self._spheres_key = None
         self.frame_count = 0
         self.centers_field = model.params.n_centers
+        self.layout = window.layout(*window.FALLBACK_SIZE)
 
     # ------------------------------------------------------------------ scene
-    def _diag(self):
-        m = self.model
-        return float(np.linalg.norm(np.ptp(m.V, axis=0))) if m.V is not None else 1.0
-
     def _sync_scene(self, pose_changed=False):
         import polyscope as ps
 
@@ -97,33 +72,30 @@ class EditorView:
             ps.remove_all_structures()
             self._remove_gizmos()
             self.mesh = ps.register_surface_mesh("shape", m.V, m.F, smooth_shade=True,
-                                                 color=tuple(BASE_COLOR))
+                                                 color=tuple(colors.BASE_COLOR))
             self.drawn_mesh = m.V
             self.trackers = None
             self._spheres_key = None  # remove_all_structures dropped the point clouds
             self.drawn_version = -1
-            self.save_field = str(Path(m.mesh_path).with_name(Path(m.mesh_path).stem + "-posed.obj")) \
-                if m.mesh_path else "posed.obj"
-            ps.reset_camera_to_home_view()
+            self.frame_shape(reset_orientation=True)
         d = m.deformer
         if d is not None and (self.trackers is None or self.trackers[0] is not d):
             sc, sr = d.sphere_geometry()
             self.trackers = (d, d.point_tracker(sc), d.point_tracker(d.center_positions()), sr)
             self.drawn_version = -1
-        if self.drawn_version != m.version and self.dragging is None:
-            self._draw_handles()
+        redraw = self.drawn_version != m.version
+        if redraw or (pose_changed and m.display.show_distortion):
+            self._draw_colors()
+        if redraw and self.dragging is None:
+            self._sync_gizmos()
             self.drawn_version = m.version
         self._draw_spheres(pose_changed)
 
-    def _draw_handles(self):
+    def _draw_colors(self):
         m = self.model
-        colors = np.tile(BASE_COLOR, (m.V.shape[0], 1))
-        for k, h in enumerate(m.handles):
-            colors[h.vertices] = ANCHOR_COLOR if h.anchor else HANDLE_COLOR
-            if k == m.selected_handle:
-                colors[h.vertices] = 0.5 * colors[h.vertices] + 0.5 * SELECTED_COLOR
-        self.mesh.add_color_quantity("handles", colors, enabled=True)
-        self._sync_gizmos()
+        c = colors.vertex_colors(m.V.shape[0], m.handles, m.selected_handle,
+                                 m.distortion if m.display.show_distortion else None)
+        self.mesh.add_color_quantity("handles", c, enabled=True)
 
     def _sync_gizmos(self):
         """One gizmo per free handle. They are only recreated when the set of handles changes
@@ -132,15 +104,20 @@ class EditorView:
         import polyscope as ps
 
         m = self.model
-        layout = tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles))
-        if layout != getattr(self, "_gizmo_layout", None):
+        mode = m.display.gizmo_mode
+        layout = (tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles)),
+                  mode, m.display.gizmo_space)
+        if layout != self._gizmo_layout:
             self._remove_gizmos()
             for k, h in enumerate(m.handles):
                 if h.anchor:
                     continue
                 g = ps.add_transformation_gizmo(f"handle {k}")
                 g.set_transform(h.gizmo_matrix())
-                g.set_allow_scaling(self.allow_gizmo_scaling)
+                g.set_allow_translation(mode == "translate")
+                g.set_allow_rotation(mode == "rotate")
+                g.set_allow_scaling(mode == "scale")
+                g.set_interact_in_local_space(m.display.gizmo_space == "local")
                 g.set_enabled(True)
                 self.gizmos[k] = (g, h.gizmo_matrix())
             self._gizmo_layout = layout
@@ -166,33 +143,52 @@ class EditorView:
 
         if self.trackers is None:
             return
+        m = self.model
         d, sphere_pos, center_pos, radii = self.trackers
-        key = (id(d), self.show_spheres, self.show_centers, self.sphere_transparency,
-               self.model.selected_sphere)
-        if key == getattr(self, "_spheres_key", None):
-            if pose_changed and self.show_spheres:
+        key = (id(d), m.display.show_spheres, m.display.show_centers,
+               m.display.sphere_transparency, m.selected_sphere)
+        if key == self._spheres_key:
+            if pose_changed and m.display.show_spheres:
                 ps.get_point_cloud("spheres").update_point_positions(sphere_pos())
-            if pose_changed and self.show_centers:
+            if pose_changed and m.display.show_centers:
                 ps.get_point_cloud("centers").update_point_positions(center_pos())
             return
         self._spheres_key = key
-        self.mesh.set_transparency(0.45 if self.show_spheres else 1.0)
-        if self.show_spheres:
+        self.mesh.set_transparency(0.45 if m.display.show_spheres else 1.0)
+        if m.display.show_spheres:
             pc = ps.register_point_cloud("spheres", sphere_pos(), enabled=True,
-                                         transparency=self.sphere_transparency)
+                                         transparency=m.display.sphere_transparency)
             pc.add_scalar_quantity("radius", radii)
             pc.set_point_radius_quantity("radius", autoscale=False)
             sel = np.zeros(len(radii))
-            if 0 <= self.model.selected_sphere < len(radii):
-                sel[self.model.selected_sphere] = 1.0
+            if 0 <= m.selected_sphere < len(radii):
+                sel[m.selected_sphere] = 1.0
             pc.add_scalar_quantity("selected", sel, enabled=True, cmap="reds")
         elif ps.has_point_cloud("spheres"):
             ps.remove_point_cloud("spheres")
-        if self.show_centers:
+        if m.display.show_centers:
             ps.register_point_cloud("centers", center_pos(), enabled=True, radius=0.004,
                                     color=(0.1, 0.6, 0.3))
         elif ps.has_point_cloud("centers"):
             ps.remove_point_cloud("centers")
+
+    def frame_shape(self, reset_orientation=False):
+        """Frame the (posed) shape in the part of the window the panels leave."""
+        import polyscope as ps
+
+        m = self.model
+        if m.V is None:
+            return
+        if reset_orientation:
+            ps.reset_camera_to_home_view()
+        P = m.posed if m.posed is not None else m.V
+        lo, hi = P.min(axis=0), P.max(axis=0)
+        cam = ps.get_view_camera_parameters()
+        W, H = self.layout.width, self.layout.height
+        position, target, up = window.framing_camera(
+            (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0, cam.get_look_dir(),
+            cam.get_up_dir(), self.layout.viewport, (W, H), ps.get_vertical_fov_degrees())
+        ps.look_at_dir(position, target, up)
 
     # ------------------------------------------------------------------ per frame
     def frame(self):
@@ -201,21 +197,23 @@ class EditorView:
         try:
             self._frame()
         except IRBFError as exc:
-            self.model.error = str(exc)
+            self.model.report_error(str(exc))
         except Exception as exc:
-            self.model.error = f"{type(exc).__name__}: {exc}"
+            self.model.report_error(f"{type(exc).__name__}: {exc}")
             log.error("error in frame: %s", traceback.format_exc())
         try:
-            self._panel()
+            panels.draw(self)
         except Exception as exc:  # a broken panel must not kill the app either
             log.error("error in panel: %s", traceback.format_exc())
-            self.model.error = f"panel: {type(exc).__name__}: {exc}"
+            self.model.report_error(f"panel: {type(exc).__name__}: {exc}")
 
     def _frame(self):
         import polyscope.imgui as psim
 
         m = self.model
         self.frame_count += 1
+        io = psim.GetIO()
+        self.layout = window.layout(io.DisplaySize[0], io.DisplaySize[1])
         self._read_gizmos()
         self._mouse()
         self._keys()
@@ -260,8 +258,18 @@ class EditorView:
         log.info("drag ended: constraint error %.4f%% of diagonal",
                  100 * self.model.stats["constraint_error"])
 
-    def _mouse(self):
+    def _pick(self):
+        """(structure name, world position, local index) under the mouse, or None."""
         import polyscope as ps
+        import polyscope.imgui as psim
+
+        x, y = psim.GetMousePos()
+        pick = ps.pick(screen_coords=(x, y))
+        if not pick.is_hit:
+            return None
+        return pick.structure_name, np.asarray(pick.position, dtype=np.float64), int(pick.local_index)
+
+    def _mouse(self):
         import polyscope.imgui as psim
 
         io = psim.GetIO()
@@ -269,23 +277,21 @@ class EditorView:
             return
         if not (io.KeyShift or io.KeyAlt or io.KeyCtrl):
             return
-        x, y = psim.GetMousePos()
-        pick = ps.pick(screen_coords=(x, y))
-        if not pick.is_hit:
+        hit = self._pick()
+        if hit is None:
             return
-        if io.KeyShift and pick.structure_name == "shape":
-            self.add_handle_at(pick.position)
-        elif io.KeyAlt and pick.structure_name == "shape":
-            self.select_handle_at(pick.position)
-        elif io.KeyCtrl and pick.structure_name == "spheres":
-            self.model.selected_sphere = int(pick.local_index)
-            self.model.version += 1
+        name, position, index = hit
+        if io.KeyShift and name == "shape":
+            self.add_handle_at(position)
+        elif io.KeyAlt and name == "shape":
+            self.select_handle_at(position)
+        elif io.KeyCtrl and name == "spheres":
+            self.model.select_sphere(index)
 
     def add_handle_at(self, position):
         """Shift+click: a handle at a picked point (in the posed shape) of the region radius."""
         m = self.model
-        rest_point = self._rest_point(position)
-        return m.add_handle(rest_point, self.region_radius * self._diag())
+        return m.add_handle(m.V[self._nearest_vertex(position)], 0.05 * m.diagonal())
 
     def select_handle_at(self, position):
         m = self.model
@@ -301,221 +307,50 @@ class EditorView:
         P = self.model.posed if self.model.posed is not None else self.model.V
         return int(np.argmin(np.linalg.norm(P - np.asarray(position), axis=1)))
 
-    def _rest_point(self, position):
-        # A pick lands on the posed surface: its nearest vertex's rest position is the handle's.
-        return self.model.V[self._nearest_vertex(position)]
-
     def _keys(self):
+        """Key chords through ImGui's input queue: a press is seen on the frame it happened
+        even when the key was released before the next frame."""
         import polyscope.imgui as psim
 
         io = psim.GetIO()
         if io.WantCaptureKeyboard:
             return
+        for b in KEY_BINDINGS:
+            if chord_matches(b, io.KeyCtrl, io.KeyShift, io.KeyAlt) and \
+                    psim.IsKeyPressed(getattr(psim, f"ImGuiKey_{b.key}"), False):
+                self.run_action(b.action)
+                return
+
+    def run_action(self, action):
+        """What a key binding does: the model command behind it."""
         m = self.model
-        if io.KeyCtrl and psim.IsKeyPressed(psim.ImGuiKey_Z, False):
-            m.undo()
-        elif io.KeyCtrl and psim.IsKeyPressed(psim.ImGuiKey_Y, False):
-            m.redo()
-        elif io.KeyCtrl and psim.IsKeyPressed(psim.ImGuiKey_S, False):
-            m.save_posed(self.save_field)
-        elif psim.IsKeyPressed(psim.ImGuiKey_Delete, False) and m.selected_handle >= 0:
-            m.delete_handle(m.selected_handle)
-        elif psim.IsKeyPressed(psim.ImGuiKey_A, False) and m.selected_handle >= 0:
-            m.set_anchor(m.selected_handle, not m.handles[m.selected_handle].anchor)
-        elif psim.IsKeyPressed(psim.ImGuiKey_R, False) and not io.KeyCtrl:
-            m.reset_pose()
-
-    # ------------------------------------------------------------------ panel
-    def _try(self, fn, *args):
-        try:
-            fn(*args)
-            self.model.error = ""
-        except IRBFError as exc:
-            self.model.error = str(exc)
-
-    PANEL_WIDTH = 340
-
-    def _panel(self):
-        import polyscope.imgui as psim
-
-        io = psim.GetIO()
-        width = io.DisplaySize[0] if hasattr(io, "DisplaySize") else 1280
-        psim.SetNextWindowPos((float(width) - self.PANEL_WIDTH - 10, 10), psim.ImGuiCond_Always)
-        psim.SetNextWindowSize((self.PANEL_WIDTH, 0), psim.ImGuiCond_Always)
-        psim.Begin("irbf-editor", True)
-        try:
-            self._panel_body()
-        finally:
-            psim.End()
-
-    def _panel_body(self):
-        import polyscope.imgui as psim
-
-        m = self.model
-        psim.PushItemWidth(150)
-        if m.error:
-            psim.PushTextWrapPos(self.PANEL_WIDTH - 20)
-            psim.TextColored((1.0, 0.35, 0.3, 1.0), m.error)
-            psim.PopTextWrapPos()
-            if psim.Button("dismiss"):
-                m.error = ""
-        if m.status:
-            psim.TextUnformatted(m.status)
-        if m.restore_offer is not None:
-            psim.TextColored((1.0, 0.8, 0.3, 1.0), "An autosaved session of this mesh exists.")
-            if psim.Button("Restore it"):
-                self._try(m.restore_autosave)
-            psim.SameLine()
-            if psim.Button("Discard"):
-                m.discard_autosave()
-        if m.progress is not None:
-            fraction, stage = m.progress
-            psim.ProgressBar(float(fraction), overlay=f"{stage} {100 * fraction:.0f}%")
-
-        if psim.CollapsingHeader("File", self._open_flag(True)):
-            _, self.path_field = psim.InputText("##open", self.path_field)
-            psim.SameLine()
-            if psim.Button("Open mesh/session"):
-                path = self.path_field.strip()
-                self._try(m.load_session if path.endswith(".json") else m.open_mesh, path)
-            _, self.save_field = psim.InputText("##save", self.save_field)
-            psim.SameLine()
-            if psim.Button("Save posed (Ctrl+S)"):
-                self._try(m.save_posed, self.save_field)
-            _, self.session_field = psim.InputText("##session", self.session_field)
-            psim.SameLine()
-            if psim.Button("Save session"):
-                self._try(m.save_session, self.session_field)
-            psim.SameLine()
-            if psim.Button("Load"):
-                self._try(m.load_session, self.session_field)
-
-        if psim.CollapsingHeader("Interior distance", self._open_flag(True)):
-            names = list(DISTANCE_METHODS)
-            current = names.index(m.params.distance)
-            changed, pick = psim.Combo("distance", current, [DISTANCE_LABELS[n] for n in names])
-            if changed and pick != current:
-                self._try(m.set_distance, names[pick])
-
-        if psim.CollapsingHeader("Handles", self._open_flag(True)):
-            _, self.region_radius = psim.SliderFloat("region radius", self.region_radius,
-                                                     0.0, 0.3, "%.3f diag")
-            changed, self.allow_gizmo_scaling = psim.Checkbox("gizmos can scale",
-                                                              self.allow_gizmo_scaling)
-            if changed:
-                self._gizmo_layout = None  # recreate the gizmos with the new setting
-                self.drawn_version = -1
-            for k, h in enumerate(m.handles):
-                label = f"{h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else "")
-                if psim.Selectable(label, k == m.selected_handle):
-                    m.select_handle(k)
-            k = m.selected_handle
-            if k >= 0:
-                if psim.Button("Delete"):
-                    self._try(m.delete_handle, k)
-                psim.SameLine()
-                if psim.Button("Make free" if m.handles[k].anchor else "Make anchor"):
-                    self._try(m.set_anchor, k, not m.handles[k].anchor)
-            if psim.Button("Undo"):
-                m.undo()
-            psim.SameLine()
-            if psim.Button("Redo"):
-                m.redo()
-            psim.SameLine()
-            if psim.Button("Reset pose"):
-                m.reset_pose()
-
-        if psim.CollapsingHeader("Parameters", self._open_flag(False)):
-            p = m.params
-            changed, value = psim.InputInt("centres", self.centers_field)
-            if changed:
-                self.centers_field = max(4, value)
-            psim.SameLine()
-            if psim.Button("apply") and self.centers_field != p.n_centers:
-                self._try(m.set_param, "n_centers", int(self.centers_field))
-            methods = list(SAMPLING_METHODS[:2])
-            changed, pick = psim.Combo("sampling", methods.index(p.sampling)
-                                       if p.sampling in methods else 0, methods)
-            if changed:
-                self._try(m.set_param, "sampling", methods[pick])
-            self._param_slider("max spheres", "max_spheres", int, 20, 1000)
-            self._param_slider("max overlap", "max_overlap", float, 0.0, 0.9)
-            self._param_slider("h", "h", float, 0.02, 0.5)
-            self._param_slider("rim weight (bending)", "rim_weight", float, 0.0, 1.0)
-            self._param_slider("log10 lambda", "lam", float, -12.0, -3.0, log=True)
-            self._param_slider("log10 constraint weight", "constraint_weight", float, 1.0, 7.0,
-                               log=True)
-            changed, value = psim.SliderInt("iterations per frame", m.iterations_per_frame, 1, 50)
-            if changed:
-                m.iterations_per_frame = int(value)
-
-        if psim.CollapsingHeader("Spheres: local shape and volume", self._open_flag(False)):
-            changed, self.show_spheres = psim.Checkbox("show spheres", self.show_spheres)
-            changed, self.sphere_transparency = psim.SliderFloat("transparency",
-                                                                 self.sphere_transparency, 0.05, 1.0)
-            changed, self.show_centers = psim.Checkbox("show IRBF centres", self.show_centers)
-            if m.sphere_scales is not None:
-                nb = m.sphere_scales.shape[0]
-                changed, b = psim.SliderInt("sphere", max(m.selected_sphere, 0), 0, nb - 1)
-                if changed:
-                    m.selected_sphere = int(b)
-                    m.version += 1
-                b = max(m.selected_sphere, 0)
-                s = m.sphere_scales[b]
-                changed, u = psim.SliderFloat("uniform scale", float(np.cbrt(np.prod(s))), 0.3, 3.0)
-                if changed:
-                    self._try(m.set_sphere_scale, b, np.full(3, u))
-                changed, xyz = psim.SliderFloat3("per-axis scale", tuple(float(v) for v in s), 0.3, 3.0)
-                if changed:
-                    self._try(m.set_sphere_scale, b, np.asarray(xyz))
-
-        if psim.CollapsingHeader("Stats", self._open_flag(True)):
-            st = m.stats
-            psim.TextUnformatted(f"solve {st['solve_ms']:.2f} ms ({m.iterations_per_frame} it)")
-            psim.TextUnformatted(f"evaluate {st['eval_ms']:.2f} ms")
-            psim.TextUnformatted(f"energy {st['energy']:.3e}")
-            psim.TextUnformatted(f"constraint error {100 * st['constraint_error']:.3f}% diag")
-            if m.V is not None:
-                psim.TextUnformatted(f"{m.V.shape[0]} vertices, {len(m.handles)} handles")
-
-        if psim.CollapsingHeader("Help", self._open_flag(False)):
-            for keys, what in HELP:
-                psim.TextUnformatted(f"{keys}: {what}")
-            psim.TextUnformatted("Drop a mesh file on the window to open it.")
-        psim.PopItemWidth()
-
-    def _open_flag(self, default_open):
-        import polyscope.imgui as psim
-
-        if self.expand_all:  # ImGui remembers a collapsed header: force it open
-            psim.SetNextItemOpen(True, psim.ImGuiCond_Always)
-        return psim.ImGuiTreeNodeFlags_DefaultOpen if default_open else 0
-
-    def _param_slider(self, label, name, kind, lo, hi, log=False):
-        """A slider for a document parameter: it moves freely and the parameter changes once,
-        when the slider is released (one undo step; no recomputation per tick)."""
-        import polyscope.imgui as psim
-
-        value = self._pending.get(name, getattr(self.model.params, name))
-        shown = float(np.log10(value)) if log else value
-        if kind is int:
-            changed, shown = psim.SliderInt(label, int(shown), int(lo), int(hi))
+        k = m.selected_handle
+        simple = {
+            "undo": m.undo, "redo": m.redo,
+            "reset_pose": m.reset_pose,
+            "frame_shape": self.frame_shape,
+            "save_posed": lambda: m.save_posed(self.fields["save"] or None),
+            "save_session": lambda: m.save_session(self.fields["session"] or None),
+            "gizmo_translate": lambda: m.set_display(gizmo_mode="translate"),
+            "gizmo_rotate": lambda: m.set_display(gizmo_mode="rotate"),
+            "gizmo_scale": lambda: m.set_display(gizmo_mode="scale"),
+        }
+        if action in simple:
+            simple[action]()
+        elif action == "toggle_anchor" and k >= 0:
+            m.set_anchor(k, not m.handles[k].anchor)
+        elif action == "delete_handle" and k >= 0:
+            m.delete_handle(k)
         else:
-            changed, shown = psim.SliderFloat(label, float(shown), float(lo), float(hi))
-        if changed:
-            self._pending[name] = kind(10.0 ** shown) if log else kind(shown)
-        if psim.IsItemDeactivatedAfterEdit() and name in self._pending:
-            self._try(self.model.set_param, name, self._pending.pop(name))
+            return False
+        return True
 
     def files_dropped(self, paths):
         if paths:
-            path = str(paths[0])
-            self._try(self.model.load_session if path.endswith(".json") else self.model.open_mesh, path)
+            panels.try_command(self.model, self.model.open_path, str(paths[0]))
 
 
 def setup_logging():
-    from irbf_core.cache import cache_dir
-
     handlers = [logging.StreamHandler(sys.stderr)]
     try:
         cache_dir().mkdir(parents=True, exist_ok=True)
@@ -538,41 +373,45 @@ def build(argv=None, backend=None):
                     help="which demo to open without a path (fork: two nearly touching prongs)")
     ap.add_argument("--distance", choices=sorted(DISTANCE_METHODS), default=None)
     ap.add_argument("--no-cache", action="store_true")
+    ap.add_argument("--no-warm", action="store_true",
+                    help="do not precompute the other distance methods in the background")
     args = ap.parse_args(argv)
     from irbf_core import IRBFParams
 
     params = IRBFParams()
     if args.distance:
         params.distance = args.distance
-    model = EditorModel(params=params, cache=not args.no_cache, background=True)
+    model = EditorModel(params=params, cache=not args.no_cache, background=True,
+                        warm_others=not args.no_warm and backend is None)
     if ps.is_initialized():
         ps.remove_all_structures()
         ps.remove_all_transformation_gizmos()
-    elif backend is None:
-        ps.init()
     else:
-        ps.set_allow_headless_backends(True)
-        ps.init(backend)
+        ps.set_use_prefs_file(False)  # no .polyscope.ini / imgui.ini in the working folder
+        ps.set_window_size(*window.initial_window_size(window.screen_size(),
+                                                       window.load_window_prefs()))
+        if backend is None:
+            ps.init()
+        else:
+            ps.set_allow_headless_backends(True)
+            ps.init(backend)
     ps.set_program_name("irbf-editor")
+    ps.set_build_default_gui_panels(False)
     ps.set_ground_plane_mode("shadow_only")
     view = EditorView(model)
     path = args.path or str(demo_mesh_path("creature" if args.demo == "creature" else "tuning_fork"))
     if not args.path:
         ps.set_up_dir("z_up")
         ps.set_front_dir("neg_y_front")
-    view.path_field = path
+    view.fields["open"] = path
     try:
-        if path.endswith(".json"):
-            model.load_session(path)
-        else:
-            model.open_mesh(path)
+        model.open_path(path)
+        model.note("Shift+click on the surface to add a handle")
     except IRBFError as exc:
-        model.error = str(exc)
+        model.report_error(str(exc))
     ps.set_open_imgui_window_for_user_callback(False)
     ps.set_user_callback(view.frame)
     ps.set_files_dropped_callback(view.files_dropped)
-    if not model.error:
-        model.status = "Shift+click on the surface to add a handle"
     return view
 
 
@@ -596,7 +435,9 @@ def main(argv=None):
 
     atexit.register(view.model.autosave, True)  # also when the window is closed
     ps.show()
+    window.save_window_prefs(ps.get_window_size())
     view.model.autosave(force=True)
+    view.model.shutdown()
     return 0
 
 

@@ -1,68 +1,48 @@
 """The editor's document and every command on it, with no GUI import.
 
 The Polyscope view calls these methods for what the mouse and keyboard do; tests call the same
-methods. Commands that change the document push an undo snapshot first; a gizmo drag pushes
-one snapshot when it starts (``begin_drag``), not one per frame.
+methods. Commands that change the document record an undo step first; a drag (gizmo, transform
+field, timeline scrub) records one step when it starts (``begin_drag``), not one per frame.
+The model composes: the document (:mod:`.document`), its history (:mod:`.history`), session
+files (:mod:`.session`) and the background precomputation (:mod:`.worker`).
 """
 from __future__ import annotations
 
-import copy
-import hashlib
-import json
 import logging
-import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from irbf_core import Deformer, Handle, IRBFError, IRBFParams, load_mesh, save_mesh
-from irbf_core.mesh_io import atomic_write
+from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, Handle, IRBFError, IRBFParams,
+                       VertexStretch, save_mesh)
+
+from . import session
+from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
+from .frametimes import FrameTimes
+from .history import History
+from .settings import DisplaySettings
+from .worker import Precomputer, Warmer
 
 log = logging.getLogger("irbf_editor")
 
-SESSION_VERSION = 1
-#: Iterations per frame: measured on the armadillo (docs/editor.md), 10 warm-started
-#: iterations keep a drag converged and cost about 2.5 ms.
+__all__ = ["EditorModel", "EditorHandle", "Document", "documents_equal", "mesh_hash"]
+
+#: Iterations per frame: measured on the armadillo (README), 10 warm-started iterations keep a
+#: drag converged.
 ITERATIONS_PER_FRAME = 10
 #: After the last change the solver keeps iterating for this many frames, then idles.
 SETTLE_FRAMES = 30
 #: Seconds between autosaves of a changed session.
 AUTOSAVE_SECONDS = 30.0
-
-
-@dataclass
-class EditorHandle:
-    """A handle as the editor keeps it: rest vertices, the gizmo's rest frame, its transform."""
-
-    vertices: np.ndarray
-    center: np.ndarray                      # rest position of the gizmo (centroid)
-    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
-    anchor: bool = False
-    name: str = ""
-
-    def gizmo_matrix(self):
-        """World matrix of the gizmo: the handle's transform applied to its rest frame."""
-        G0 = np.eye(4)
-        G0[:3, 3] = self.center
-        return self.transform @ G0
-
-    def set_from_gizmo(self, G):
-        G0inv = np.eye(4)
-        G0inv[:3, 3] = -self.center
-        self.transform = np.asarray(G, dtype=np.float64) @ G0inv
-
-
-def mesh_hash(V, F):
-    h = hashlib.sha256()
-    h.update(np.ascontiguousarray(V, dtype=np.float64).tobytes())
-    h.update(np.ascontiguousarray(F, dtype=np.int64).tobytes())
-    return h.hexdigest()
+#: Parameters that only change the solve (the rest of IRBFParams needs a precomputation).
+SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "weight_power", "constraint_weight",
+              "constraint_mode", "iterations")
 
 
 class EditorModel:
-    """Document (mesh, handles, parameters, sphere transforms), history, and the solver.
+    """Document (mesh, handles, parameters, sphere transforms, ...), history, and the solver.
 
     Parameters
     ----------
@@ -71,27 +51,35 @@ class EditorModel:
         Passed to :class:`irbf_core.Deformer`.
     background : bool
         Precompute in a worker thread (the GUI); ``False`` computes synchronously (tests, CLI).
+    warm_others : bool or None
+        Precompute the other distance methods into the cache in a low-priority process
+        (default: when ``background`` and ``cache``).
     """
 
-    def __init__(self, params=None, cache=True, background=True):
-        self.params = params or IRBFParams()
+    def __init__(self, params=None, cache=True, background=True, warm_others=None):
+        self.doc = Document(params=(params or IRBFParams()).check())
+        self.history = History()
         self.cache = cache
         self.background = background
+        self.precomputer = Precomputer(background)
+        self.warmer = Warmer(cache, enabled=(background if warm_others is None else warm_others))
+        self.display = DisplaySettings()
         self.iterations_per_frame = ITERATIONS_PER_FRAME
         self.mesh_path = None
         self.V = self.F = None
         self.deformer = None
-        self.handles = []
-        self.sphere_scales = None   # (nb, 3) per-axis scale of S_b (diagonal)
-        self.selected_handle = -1
+        self._deformer_key = None   # precompute key of the installed deformer
+        self._target_key = None     # the key the document asks for
+        self._deformers = {}        # key -> Deformer kept in memory (instant switches)
         self.selected_sphere = -1
         self.posed = None           # (n, 3) float32 displayed positions
-        self.undo_stack, self.redo_stack = [], []
+        self.distortion = None      # (n,) per-vertex edge stretch when shown
+        self._stretch = None        # VertexStretch of the mesh
         self.status = ""
         self.error = ""
-        self.stats = {"solve_ms": 0.0, "eval_ms": 0.0, "energy": 0.0, "constraint_error": 0.0}
-        self.progress = None        # (fraction, stage) while precomputing
-        self._job = None
+        self.stats = {"solve_ms": 0.0, "eval_ms": 0.0, "step_ms": 0.0, "worst_step_ms": 0.0,
+                      "energy": 0.0, "constraint_error": 0.0}
+        self.frame_times = FrameTimes()
         self._pending_scales = None
         self._settle = 0
         self._handles_changed = True
@@ -101,47 +89,235 @@ class EditorModel:
         self._autosaved_version = 0
         self._autosaved_at = time.monotonic()
 
+    # ------------------------------------------------------------------ document fields
+    @property
+    def handles(self):
+        return self.doc.handles
+
+    @property
+    def params(self):
+        return self.doc.params
+
+    @property
+    def sphere_scales(self):
+        return self.doc.sphere_scales
+
+    @property
+    def selected_handle(self):
+        return self.doc.selected_handle
+
+    @property
+    def undo_stack(self):
+        return self.history.undo_stack
+
+    @property
+    def redo_stack(self):
+        return self.history.redo_stack
+
+    @property
+    def progress(self):
+        """(fraction, stage) of the running precomputation of the method in use, or None."""
+        job = self.precomputer.running("main")
+        return None if job is None else job.progress
+
+    def diagonal(self):
+        """Bounding-box diagonal of the rest mesh (1 without a mesh)."""
+        return float(np.linalg.norm(np.ptp(self.V, axis=0))) if self.V is not None else 1.0
+
+    def _record(self):
+        """Undo step: the document as it is before the command that follows."""
+        self.history.record(self.doc)
+
+    def _changed(self, topology=True):
+        """The document changed: solve again (refactor when ``topology``), redraw."""
+        self._handles_changed = self._handles_changed or topology
+        self._settle = SETTLE_FRAMES
+        self.version += 1
+
+    def _say(self, text):
+        """Every command ends by saying what it did (the panel's status line)."""
+        self.status = text
+        self.error = ""
+
+    def note(self, text):
+        """Put a hint on the status line."""
+        self._say(str(text))
+
+    def report_error(self, text):
+        """Show an error in the panel (a refused command, an exception inside a frame)."""
+        self.error = str(text).splitlines()[0] if str(text) else "error"
+
+    def dismiss_error(self):
+        self.error = ""
+
     # ------------------------------------------------------------------ mesh and precompute
     def open_mesh(self, path):
         """Open a mesh file; on a bad file the current scene stays and IRBFError says why.
         An autosaved session of this mesh is offered for restoring (``restore_offer``)."""
+        from irbf_core import load_mesh
+
         V, F = load_mesh(path)
         self.autosave(force=True)  # the session being left
+        self.doc = Document(params=self.doc.params)
         self._set_mesh(V, F, str(path))
-        self.undo_stack.clear()
-        self.redo_stack.clear()
-        self.status = f"opened {path}: {V.shape[0]} vertices"
+        self.history.clear()
+        self._say(f"opened {path}: {V.shape[0]} vertices")
         self._autosaved_version = self.version
         candidate = self.autosave_path()
         self.restore_offer = candidate if candidate is not None and candidate.exists() else None
+
+    def _set_mesh(self, V, F, path):
+        self.mesh_path = path
+        self.V, self.F = V, F
+        self.selected_sphere = -1
+        self.posed = V.astype(np.float32)
+        self.distortion = None
+        self._stretch = None
+        self.precomputer.cancel()
+        self.warmer.forget()
+        self.deformer = None
+        self._deformer_key = self._target_key = None
+        self._deformers = {}
+        self._mesh_changed_hook()
+        self._rebuild()
+
+    def _mesh_changed_hook(self):
+        """Per-mesh caches of the features (regions, symmetry, comparison) are dropped here."""
+
+    def _current_key(self):
+        return precompute_key(self.doc.params, self.doc.density)
+
+    def _density_for(self, params):
+        return self.doc.density if params.sampling == "adaptive" else None
+
+    def _rebuild(self):
+        """Get a Deformer for the current mesh and precomputation parameters: from memory at
+        once, else in the background (the old one keeps serving frames until then)."""
+        if self.V is None:
+            return
+        key = self._current_key()
+        self._target_key = key
+        self.warmer.cancel_pending()  # a precomputation parameter changed: the queue is stale
+        if key in self._deformers:
+            self.precomputer.cancel("main")
+            self._install(self._deformers[key], key)
+            return
+        params = replace(self.doc.params)
+        self.precomputer.start("main", key, self.V, self.F, params, self._density_for(params),
+                               self.cache)
+        if not self.background:
+            self.poll()
+
+    def _sync_deformer(self):
+        """Rebuild when the document asks for another precomputation than the one in use."""
+        if self.V is not None and self._current_key() != self._target_key:
+            self._rebuild()
+
+    def busy(self):
+        return self.precomputer.running("main") is not None
+
+    def wait(self, timeout=None):
+        """Block until the running precomputations finish (tests and scripts)."""
+        self.precomputer.wait(timeout)
+        self.poll()
+
+    def poll(self):
+        """Install finished precomputations (called every frame)."""
+        for job in self.precomputer.finished():
+            if job.cancelled:
+                continue
+            if job.error:
+                self.error = job.error
+                log.error("precomputation failed: %s", job.error)
+                continue
+            d = job.result()
+            if d is None:
+                continue
+            self._keep(job.key, d)
+            if job.tag == "main" and job.key == self._target_key:
+                self._install(d, job.key)
+            else:
+                self._job_finished_hook(job, d)
+
+    def _job_finished_hook(self, job, deformer):
+        """Other tags (the comparison) install their Deformer here."""
+
+    def _keep(self, key, d):
+        """Keep a Deformer in memory; drop those of other precomputation settings."""
+        self._deformers = {k: v for k, v in self._deformers.items() if k[1:] == key[1:]}
+        self._deformers[key] = d
+
+    def _install(self, d, key):
+        old = self.deformer
+        self.deformer = d
+        self._deformer_key = key
+        nb = len(d.spheres)
+        if self.doc.sphere_scales is None or self.doc.sphere_scales.shape[0] != nb:
+            self.doc.sphere_scales = np.ones((nb, 3))
+        self._apply_pending_scales()
+        self._apply_sphere_scales()
+        if old is not None and old is not d:
+            d.adopt_pose(old)  # the next solve lands on the pose at once
+        if d.params != self.doc.params:
+            d.set_params(**{k: getattr(self.doc.params, k) for k in SOLVE_KEYS})
+        self._handles_changed = True
+        self._settle = SETTLE_FRAMES
+        self.version += 1
+        self._say(f"ready: {DISTANCE_LABELS.get(d.params.distance, d.params.distance)} distance, "
+                  f"{d.m} centres, {nb} spheres" + (" (from cache)" if d.cache_hit else ""))
+        log.info(self.status)
+        self._installed_hook(old, d)
+        self._schedule_warm()
+
+    def _installed_hook(self, old, new):
+        """Features that follow the deformer in use (the comparison) react here."""
+
+    def _schedule_warm(self):
+        """Queue the other distance methods (same settings) for the warming process."""
+        if self.V is None or not self.warmer.enabled:
+            return
+        for name in DISTANCE_METHODS:
+            params = replace(self.doc.params, distance=name)
+            key = precompute_key(params, self.doc.density)
+            if key == self._deformer_key or key in self._deformers:
+                continue
+            self.warmer.schedule(key, self.V, self.F, params, self._density_for(params))
+
+    def method_status(self, name):
+        """How far distance method ``name`` is: 'in use', 'loading', 'ready' (in memory or in
+        the cache), 'computing', 'queued', 'failed: ...' or ''."""
+        key = precompute_key(replace(self.doc.params, distance=name), self.doc.density)
+        if key == self._deformer_key and key == self._target_key:
+            return "in use"
+        job = self.precomputer.running("main")
+        if job is not None and job.key == key:
+            return "loading"
+        if key in self._deformers:
+            return "ready"
+        return self.warmer.status(key)
+
+    def shutdown(self):
+        """Stop background work (the editor is closing)."""
+        self.precomputer.shutdown()
+        self.warmer.shutdown()
 
     # ------------------------------------------------------------------ autosave
     def autosave_path(self):
         """Where this mesh's session is autosaved (one file per mesh content)."""
         if self.V is None:
             return None
-        if self.autosave_folder is not None:
-            folder = Path(self.autosave_folder)
-        else:
-            from irbf_core.cache import cache_dir
-
-            folder = cache_dir() / "autosave"
-        return folder / f"{mesh_hash(self.V, self.F)[:20]}.json"
+        return session.autosave_path(self.V, self.F, self.autosave_folder)
 
     def autosave(self, force=False):
         """Write the session to :meth:`autosave_path` when it changed, at most every
         AUTOSAVE_SECONDS unless ``force`` (on exit, before opening another mesh). Never raises:
         a failed autosave is logged."""
-        if self.V is None or not self.handles or self.version == self._autosaved_version:
+        if self.V is None or not self.doc.handles or self.version == self._autosaved_version:
             return None
         if not force and time.monotonic() - self._autosaved_at < AUTOSAVE_SECONDS:
             return None
         path = self.autosave_path()
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            atomic_write(path, json.dumps(self.session_dict(), indent=1).encode())
-        except (OSError, IRBFError) as exc:
-            log.warning("autosave failed: %s", exc)
+        if not session.write_autosave(path, self.doc, self.mesh_path, self.V, self.F):
             return None
         self._autosaved_version = self.version
         self._autosaved_at = time.monotonic()
@@ -152,119 +328,24 @@ class EditorModel:
         path, self.restore_offer = self.restore_offer, None
         if path is not None:
             self.load_session(path)
-            self.status = f"restored the autosaved session ({path.name})"
+            self._say(f"restored the autosaved session ({path.name})")
 
     def discard_autosave(self):
         path, self.restore_offer = self.restore_offer, None
         if path is not None:
-            try:
-                path.unlink()
-            except OSError:
-                pass
-
-    def _set_mesh(self, V, F, path):
-        self.mesh_path = path
-        self.V, self.F = V, F
-        self.handles = []
-        self.selected_handle = self.selected_sphere = -1
-        self.posed = V.astype(np.float32)
-        self.deformer = None
-        self.sphere_scales = None
-        self._rebuild()
-
-    def _rebuild(self):
-        """Start the precomputation for the current mesh and parameters; the old deformer keeps
-        serving frames until the new one is ready."""
-        V, F, params = self.V, self.F, copy.deepcopy(self.params)
-        state = {"cancel": False}
-
-        def report(fraction, stage):
-            self.progress = (fraction, stage)
-            return not state["cancel"]
-
-        def work():
-            try:
-                d = Deformer(V, F, params, progress=report, cache=self.cache)
-                state["result"] = d
-            except Exception as exc:  # shown in the panel by poll()
-                state["error"] = exc
-
-        if self._job is not None:
-            self._job["cancel"] = True
-        self._job = state
-        self.progress = (0.0, "starting")
-        if self.background:
-            state["thread"] = threading.Thread(target=work, daemon=True)
-            state["thread"].start()
-        else:
-            work()
-            self.poll()
-
-    def busy(self):
-        return self._job is not None
-
-    def wait(self, timeout=None):
-        """Block until the running precomputation finishes (tests and scripts)."""
-        job = self._job
-        if job is not None and "thread" in job:
-            job["thread"].join(timeout)
-        self.poll()
-
-    def poll(self):
-        """Install a finished precomputation (called every frame)."""
-        job = self._job
-        if job is None or ("thread" in job and job["thread"].is_alive()):
-            return
-        self._job = None
-        self.progress = None
-        if job.get("cancel"):
-            return
-        if "error" in job:
-            exc = job["error"]
-            self.error = str(exc) if isinstance(exc, IRBFError) else f"{type(exc).__name__}: {exc}"
-            log.error("precomputation failed: %s", self.error)
-            return
-        d = job["result"]
-        old = self.deformer
-        self.deformer = d
-        nb = len(d.spheres)
-        if self.sphere_scales is None or self.sphere_scales.shape[0] != nb:
-            self.sphere_scales = np.ones((nb, 3))
-        self._apply_pending_scales()
-        self._apply_sphere_scales()
-        if old is not None and old.m == d.m and old.rank == d.rank:
-            d.X = old.X.copy()  # keep the pose as a warm start
-        self._handles_changed = True
-        self._settle = SETTLE_FRAMES
-        self.version += 1
-        self.status = (f"ready: {d.params.distance} distance, {d.m} centres, {nb} spheres"
-                       + (" (from cache)" if d.cache_hit else ""))
-        log.info(self.status)
+            session.discard_autosave(path)
+            self._say("discarded the autosaved session")
 
     # ------------------------------------------------------------------ history
-    def _snapshot(self):
-        return {"handles": copy.deepcopy(self.handles), "params": copy.deepcopy(self.params),
-                "sphere_scales": None if self.sphere_scales is None else self.sphere_scales.copy(),
-                "selected_handle": self.selected_handle}
-
-    def _push_undo(self):
-        self.undo_stack.append(self._snapshot())
-        self.redo_stack.clear()
-        if len(self.undo_stack) > 200:
-            self.undo_stack.pop(0)
-
-    def _restore(self, snap):
-        precompute_changed = any(getattr(snap["params"], k) != getattr(self.params, k)
-                                 for k in IRBFParams.PRECOMPUTE_KEYS)
-        solve_changed = snap["params"] != self.params
-        self.handles = copy.deepcopy(snap["handles"])
-        self.params = copy.deepcopy(snap["params"])
-        self.sphere_scales = None if snap["sphere_scales"] is None else snap["sphere_scales"].copy()
-        self.selected_handle = min(snap["selected_handle"], len(self.handles) - 1)
-        if precompute_changed:
-            self._rebuild()
-        elif solve_changed and self.deformer is not None:
-            self.deformer.set_params(**{k: getattr(self.params, k) for k in _SOLVE_KEYS})
+    def _restore(self, doc):
+        """Make ``doc`` the document (undo, redo): precompute if it needs other settings, set
+        the solve parameters and sphere scales, and start the solve from its handles."""
+        solve_changed = doc.params != self.doc.params
+        self.doc = doc
+        self.doc.selected_handle = min(self.doc.selected_handle, len(self.doc.handles) - 1)
+        self._sync_deformer()
+        if solve_changed and self.deformer is not None:
+            self.deformer.set_params(**{k: getattr(self.doc.params, k) for k in SOLVE_KEYS})
         self._apply_sphere_scales()
         if self.deformer is not None:
             # A jump, not a drag: start again from the handles (rotation seeding) instead of
@@ -273,32 +354,49 @@ class EditorModel:
         self._changed()
 
     def undo(self):
-        if not self.undo_stack:
-            self.status = "nothing to undo"
+        doc = self.history.undo(self.doc)
+        if doc is None:
+            self._say("nothing to undo")
             return False
-        self.redo_stack.append(self._snapshot())
-        self._restore(self.undo_stack.pop())
-        self.status = "undone"
+        self._restore(doc)
+        self._say("undone")
         return True
 
     def redo(self):
-        if not self.redo_stack:
-            self.status = "nothing to redo"
+        doc = self.history.redo(self.doc)
+        if doc is None:
+            self._say("nothing to redo")
             return False
-        self.undo_stack.append(self._snapshot())
-        self._restore(self.redo_stack.pop())
-        self.status = "redone"
+        self._restore(doc)
+        self._say("redone")
         return True
 
-    def _changed(self, topology=True):
-        self._handles_changed = self._handles_changed or topology
-        self._settle = SETTLE_FRAMES
-        self.version += 1
-
     # ------------------------------------------------------------------ handles
+    def _new_handle(self, vertices, anchor=False, name=None):
+        """An EditorHandle of ``vertices`` that holds them where they are now (on a posed
+        shape: translated to their current centroid)."""
+        vertices = np.unique(np.asarray(vertices, dtype=np.int64))
+        uid = self.doc.next_uid
+        self.doc.next_uid += 1
+        h = EditorHandle(vertices=vertices, center=self.V[vertices].mean(axis=0), anchor=anchor,
+                         name=name or f"handle {uid}", uid=uid)
+        if self.deformer is not None and self.posed is not None and self.doc.handles:
+            shift = self.posed[vertices].astype(np.float64).mean(axis=0) - h.center
+            if np.linalg.norm(shift) > 1e-6 * self.diagonal():  # float32 display noise at rest
+                h.transform[:3, 3] = shift
+        return h
+
+    def _append_handle(self, h):
+        self.doc.handles.append(h)
+        self.doc.selected_handle = len(self.doc.handles) - 1
+        self._changed()
+        log.info("added %s: %d vertices%s", h.name, h.vertices.size, " (anchor)" if h.anchor else "")
+        self._say(f"added {h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else ""))
+        return self.doc.selected_handle
+
     def add_handle(self, point, radius, anchor=False):
-        """Add a handle of the vertices within ``radius`` of ``point`` (at least the nearest
-        one); returns its index."""
+        """Add a handle of the vertices within Euclidean ``radius`` of ``point`` (at least the
+        nearest one); returns its index."""
         self._require_mesh()
         point = np.asarray(point, dtype=np.float64).reshape(3)
         if not np.all(np.isfinite(point)) or not np.isfinite(radius) or radius < 0:
@@ -307,75 +405,116 @@ class EditorModel:
         vertices = np.flatnonzero(d <= radius)
         if vertices.size == 0:
             vertices = np.array([int(np.argmin(d))])
-        self._push_undo()
-        posed_center = None
-        if self.deformer is not None and self.posed is not None:
-            posed_center = self.posed[vertices].astype(np.float64).mean(axis=0)
-        h = EditorHandle(vertices=vertices, center=self.V[vertices].mean(axis=0), anchor=anchor,
-                         name=f"handle {len(self.handles) + 1}")
-        if posed_center is not None:
-            # A handle added on a posed shape holds its vertices where they are now.
-            h.transform[:3, 3] = posed_center - h.center
-        self.handles.append(h)
-        self.selected_handle = len(self.handles) - 1
+        self._record()
+        return self._append_handle(self._new_handle(vertices, anchor))
+
+    def add_handle_vertices(self, vertices, anchor=False, name=None):
+        """Add a handle of the given vertex ids; returns its index."""
+        self._require_mesh()
+        vertices = self._check_vertices(vertices)
+        self._record()
+        return self._append_handle(self._new_handle(vertices, anchor, name))
+
+    def set_handle_vertices(self, k, vertices):
+        """Give handle k another region (its transform is kept, its pivot moves to the new
+        region's centroid)."""
+        self._check_handle(k)
+        vertices = self._check_vertices(vertices)
+        self._record()
+        self._set_region(k, vertices)
+        self._say(f"{self.doc.handles[k].name}: {vertices.size} vertices")
+
+    def _set_region(self, k, vertices):
+        h = self.doc.handles[k]
+        h.vertices = np.unique(np.asarray(vertices, dtype=np.int64))
+        h.center = self.V[h.vertices].mean(axis=0)
         self._changed()
-        log.info("added %s: %d vertices%s", h.name, vertices.size, " (anchor)" if anchor else "")
-        return self.selected_handle
+
+    def _check_vertices(self, vertices):
+        vertices = np.unique(np.asarray(vertices, dtype=np.int64).reshape(-1))
+        if vertices.size == 0:
+            raise IRBFError("a handle needs at least one vertex")
+        if vertices.min() < 0 or vertices.max() >= self.V.shape[0]:
+            raise IRBFError(f"vertex ids out of range (the mesh has {self.V.shape[0]} vertices)")
+        return vertices
 
     def delete_handle(self, k):
         self._check_handle(k)
-        self._push_undo()
-        self.handles.pop(k)
-        self.selected_handle = min(self.selected_handle, len(self.handles) - 1)
+        self._record()
+        h = self.doc.handles.pop(k)
+        for other in self.doc.handles:
+            if other.mirror == h.uid:
+                other.mirror = None
+        for key in self.doc.keys:
+            key.transforms.pop(h.uid, None)
+        self.doc.selected_handle = min(self.doc.selected_handle, len(self.doc.handles) - 1)
         self._changed()
+        self._say(f"deleted {h.name}")
 
     def select_handle(self, k):
         if k != -1:
             self._check_handle(k)
-        self.selected_handle = k
+        self.doc.selected_handle = k
         self.version += 1
+        self._say("no handle selected" if k == -1 else f"selected {self.doc.handles[k].name}")
+
+    def select_sphere(self, b):
+        """Select sphere ``b`` (-1: none) for its scale controls."""
+        if b != -1:
+            nb = 0 if self.doc.sphere_scales is None else self.doc.sphere_scales.shape[0]
+            if not 0 <= b < nb:
+                raise IRBFError(f"no sphere {b} (there are {nb})")
+        self.selected_sphere = int(b)
+        self.version += 1
+        self._say("no sphere selected" if b == -1 else f"selected sphere {b}")
 
     def set_anchor(self, k, anchor=True):
         """An anchor stays where it is: its transform is frozen and its gizmo hidden."""
         self._check_handle(k)
-        self._push_undo()
-        self.handles[k].anchor = bool(anchor)
+        self._record()
+        self.doc.handles[k].anchor = bool(anchor)
         self._changed(topology=False)
+        self._say(f"{self.doc.handles[k].name} is {'an anchor' if anchor else 'free'}")
 
     def begin_drag(self):
-        """Call once when a gizmo drag starts: one undo step per drag."""
-        self._push_undo()
+        """Call once when a drag starts (gizmo, transform field, timeline): one undo step."""
+        self._record()
         log.info("drag started")
 
     def set_handle_transform(self, k, T, record=False):
         """Move handle k to the 4x4 transform T (user frame)."""
         self._check_handle(k)
         T = np.asarray(T, dtype=np.float64).reshape(4, 4)
-        if not np.all(np.isfinite(T)) or abs(np.linalg.det(T[:3, :3])) < 1e-12:
-            raise IRBFError("handle transform must be finite and invertible")
+        if not np.all(np.isfinite(T)) or abs(np.linalg.det(T[:3, :3])) < 1e-12 \
+                or not np.allclose(T[3], [0, 0, 0, 1]):
+            raise IRBFError("handle transform must be finite, affine and invertible")
         if record:
-            self._push_undo()
-        self.handles[k].transform = T.copy()
+            self._record()
+        self._move_handle(k, T)
+
+    def _move_handle(self, k, T):
+        self.doc.handles[k].transform = np.array(T, dtype=np.float64)
         self._changed(topology=False)
 
     def set_handle_from_gizmo(self, k, G):
+        """The gizmo of handle k is at world matrix G (what a gizmo drag reports)."""
         self._check_handle(k)
-        self.handles[k].set_from_gizmo(G)
-        self._changed(topology=False)
+        self.set_handle_transform(k, self.doc.handles[k].transform_from_gizmo(G))
 
     def reset_pose(self):
         """All handles back to the identity; the mesh to its rest shape."""
-        self._push_undo()
-        for h in self.handles:
+        self._record()
+        for h in self.doc.handles:
             h.transform = np.eye(4)
         if self.deformer is not None:
             self.deformer.reset_pose()
         self.posed = None if self.V is None else self.V.astype(np.float32)
         self._changed(topology=False)
+        self._say("pose reset")
 
     def _check_handle(self, k):
-        if not 0 <= k < len(self.handles):
-            raise IRBFError(f"no handle {k} (there are {len(self.handles)})")
+        if not 0 <= k < len(self.doc.handles):
+            raise IRBFError(f"no handle {k} (there are {len(self.doc.handles)})")
 
     def _require_mesh(self):
         if self.V is None:
@@ -385,87 +524,151 @@ class EditorModel:
     def set_param(self, name, value):
         """Change one IRBFParams field; precomputation parameters recompute in the background,
         the pose and handles are kept."""
-        if not hasattr(self.params, name):
+        if name not in IRBFParams.__dataclass_fields__:
             raise IRBFError(f"unknown parameter '{name}'")
-        if getattr(self.params, name) == value:
+        if getattr(self.doc.params, name) == value:
             return
-        new = copy.deepcopy(self.params)
-        setattr(new, name, value)
-        new.check()
-        self._push_undo()
-        self.params = new
+        new = replace(self.doc.params, **{name: value}).check()
+        self._record()
+        self.doc.params = new
         if name in IRBFParams.PRECOMPUTE_KEYS:
-            if self.V is not None:
-                self._rebuild()
+            self._sync_deformer()
         elif self.deformer is not None:
             self.deformer.set_params(**{name: value})
         self._changed(topology=False)
+        if name not in IRBFParams.PRECOMPUTE_KEYS:
+            self._say(f"{name} = {value}")
+        elif self._deformer_key != self._target_key:
+            self._say(f"{name} = {value}: computing in the background")
+        # else: installed at once, and _install said so
 
     def set_distance(self, name):
         self.set_param("distance", name)
 
+    def set_iterations_per_frame(self, n):
+        n = int(n)
+        if not 1 <= n <= 1000:
+            raise IRBFError("iterations per frame must be between 1 and 1000")
+        self.iterations_per_frame = n
+        self._settle = SETTLE_FRAMES
+        self._say(f"{n} iterations per frame")
+
     def set_sphere_scale(self, b, scale):
         """Prescribed transform S_b = diag(scale) of sphere b: a number scales uniformly, three
         numbers per axis (local shape and volume control)."""
-        if self.sphere_scales is None:
+        if self.doc.sphere_scales is None:
             raise IRBFError("no spheres yet (the precomputation is running)")
-        if not 0 <= b < self.sphere_scales.shape[0]:
-            raise IRBFError(f"no sphere {b} (there are {self.sphere_scales.shape[0]})")
+        if not 0 <= b < self.doc.sphere_scales.shape[0]:
+            raise IRBFError(f"no sphere {b} (there are {self.doc.sphere_scales.shape[0]})")
         s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
         if not np.all(np.isfinite(s)) or np.any(s <= 0):
             raise IRBFError("sphere scales must be positive")
-        self._push_undo()
-        self.sphere_scales[b] = s
+        self._record()
+        self.doc.sphere_scales[b] = s
         self.selected_sphere = b
         self._apply_sphere_scales()
         self._changed(topology=False)
+        self._say(f"sphere {b} scaled to {np.round(s, 3).tolist()}")
+
+    def _sphere_matrices(self, nb):
+        """(nb, 3, 3) prescribed sphere transforms of the document (identity without scales)."""
+        S = np.tile(np.eye(3), (nb, 1, 1))
+        scales = self.doc.sphere_scales
+        if scales is not None and scales.shape[0] == nb:
+            S[:, [0, 1, 2], [0, 1, 2]] = scales
+        return S
 
     def _apply_sphere_scales(self):
-        if self.deformer is not None and self.sphere_scales is not None \
-                and self.sphere_scales.shape[0] == len(self.deformer.spheres):
-            S = np.zeros((self.sphere_scales.shape[0], 3, 3))
-            S[:, [0, 1, 2], [0, 1, 2]] = self.sphere_scales
-            self.deformer.set_sphere_transforms(S)
+        for d in self._solving_deformers():
+            d.set_sphere_transforms(self._sphere_matrices(len(d.spheres)))
+
+    def _solving_deformers(self):
+        return [] if self.deformer is None else [self.deformer]
+
+    def _apply_pending_scales(self):
+        pending = self._pending_scales
+        if pending and self.doc.sphere_scales is not None:
+            for item in pending:
+                b = int(item["index"])
+                if 0 <= b < self.doc.sphere_scales.shape[0]:
+                    self.doc.sphere_scales[b] = item["scale"]
+            self._pending_scales = None
+
+    # ------------------------------------------------------------------ display settings
+    def set_display(self, **changes):
+        """Change what the view shows or what the mouse does (see DisplaySettings)."""
+        new = self.display.changed(**changes)
+        old, self.display = self.display, new
+        self.version += 1
+        if new.show_distortion and not old.show_distortion:
+            self._update_distortion()
+        self._display_changed_hook(old, new)
+        self._say(", ".join(f"{k} = {v}" for k, v in changes.items()))
+
+    def _display_changed_hook(self, old, new):
+        """Features driven by display settings (the comparison) react here."""
+
+    def _update_distortion(self):
+        if self.V is None or self.posed is None:
+            self.distortion = None
+            return
+        if self._stretch is None:
+            self._stretch = VertexStretch(self.V, self.F)
+        self.distortion = self._stretch(self.posed)
 
     # ------------------------------------------------------------------ the frame
+    def _solver_handles(self):
+        return [Handle(h.vertices, h.effective_transform()) for h in self.doc.handles]
+
     def step(self):
         """One frame of work: install finished precomputations, solve if anything moved.
         Returns True when the displayed positions changed."""
         self.poll()
+        self._before_solve_hook()
         d = self.deformer
-        if d is None or not self.handles:
-            return False
-        if self._settle <= 0:
+        if d is None or not self.doc.handles or self._settle <= 0:
+            self._after_solve_hook(False)
             return False
         self._settle -= 1
+        t = time.perf_counter()
         if self._handles_changed:
-            d.set_handles([Handle(h.vertices, np.eye(4) if h.anchor else h.transform)
-                           for h in self.handles])
+            d.set_handles(self._solver_handles())
             self._handles_changed = False
         else:
-            d.set_handle_transforms([np.eye(4) if h.anchor else h.transform for h in self.handles])
-        t = time.perf_counter()
+            d.set_handle_transforms([h.effective_transform() for h in self.doc.handles])
         d.solve(self.iterations_per_frame)
         t1 = time.perf_counter()
         self.posed = d.display_vertices()
         t2 = time.perf_counter()
         self.stats["solve_ms"] = 1e3 * (t1 - t)
         self.stats["eval_ms"] = 1e3 * (t2 - t1)
+        self.stats["step_ms"] = 1e3 * (t2 - t)
+        self.frame_times.record(self.stats["step_ms"])
+        self.stats["worst_step_ms"] = self.frame_times.worst()
+        if self.display.show_distortion:
+            self._update_distortion()
+        self._after_solve_hook(True)
         return True
+
+    def _before_solve_hook(self):
+        """Playback moves the handles here."""
+
+    def _after_solve_hook(self, moved):
+        """The comparison is solved here."""
 
     def update_stats(self):
         """Energy and constraint error of the current pose (not every frame: they cost)."""
         d = self.deformer
-        if d is None or not self.handles or self.posed is None:
+        self.stats["worst_step_ms"] = self.frame_times.worst()
+        if d is None or not self.doc.handles or self.posed is None:
             return
         self.stats["energy"] = d.energy()
-        diag = float(np.linalg.norm(np.ptp(self.V, axis=0)))
         worst = 0.0
-        for h in self.handles:
-            T = np.eye(4) if h.anchor else h.transform
+        for h in self.doc.handles:
+            T = h.effective_transform()
             target = self.V[h.vertices] @ T[:3, :3].T + T[:3, 3]
             worst = max(worst, float(np.linalg.norm(self.posed[h.vertices] - target, axis=1).max()))
-        self.stats["constraint_error"] = worst / diag
+        self.stats["constraint_error"] = worst / self.diagonal()
 
     def settle(self, frames=200):
         """Run frames until the solver idles (tests and scripts)."""
@@ -476,7 +679,7 @@ class EditorModel:
     # ------------------------------------------------------------------ files
     def posed_vertices(self):
         """The posed mesh in float64 (what is saved)."""
-        if self.deformer is None or not self.handles:
+        if self.deformer is None or not self.doc.handles:
             return None if self.V is None else self.V.copy()
         return self.deformer.vertices()
 
@@ -488,76 +691,35 @@ class EditorModel:
         if self.mesh_path and path.resolve() == Path(self.mesh_path).resolve() and not overwrite_input:
             raise IRBFError(f"{path}: is the input mesh; save under another name")
         save_mesh(path, self.posed_vertices(), self.F)
-        self.status = f"saved {path}"
+        self._say(f"saved {path}")
 
     def session_dict(self):
         self._require_mesh()
-        S = [] if self.sphere_scales is None else [
-            {"index": int(b), "scale": self.sphere_scales[b].tolist()}
-            for b in np.flatnonzero(np.any(self.sphere_scales != 1.0, axis=1))]
-        return {"version": SESSION_VERSION, "mesh": str(Path(self.mesh_path).resolve())
-                if self.mesh_path else None,
-                "mesh_sha256": mesh_hash(self.V, self.F), "params": self.params.to_dict(),
-                "handles": [{"name": h.name, "vertices": h.vertices.tolist(),
-                             "center": h.center.tolist(), "transform": h.transform.tolist(),
-                             "anchor": h.anchor} for h in self.handles],
-                "sphere_scales": S}
+        return session.document_to_dict(self.doc, self.mesh_path, self.V, self.F)
 
     def save_session(self, path):
-        atomic_write(path, json.dumps(self.session_dict(), indent=1).encode())
-        self.status = f"saved session {path}"
+        self._require_mesh()
+        session.write_session(path, self.doc, self.mesh_path, self.V, self.F)
+        self._say(f"saved session {path}")
+
+    def open_path(self, path):
+        """Open what ``path`` holds: a session (.json with a version), else a mesh."""
+        path = str(path).strip()
+        if not path:
+            raise IRBFError("type the path of a mesh or session to open")
+        if path.lower().endswith(".json"):
+            return self.load_session(path)
+        return self.open_mesh(path)
 
     def load_session(self, path):
-        """Open a session: its mesh (checked against the stored hash), parameters, handles and
-        sphere scales. A bad file leaves the current scene as it was."""
-        path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except FileNotFoundError:
-            raise IRBFError(f"{path}: no such file") from None
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise IRBFError(f"{path}: not a session file ({exc})") from None
-        if not isinstance(doc, dict) or doc.get("version") != SESSION_VERSION:
-            raise IRBFError(f"{path}: not an irbf-editor session (version {SESSION_VERSION})")
-        mesh = Path(doc.get("mesh") or "")
-        if not mesh.is_absolute():
-            mesh = path.parent / mesh
-        V, F = load_mesh(mesh)
-        if doc.get("mesh_sha256") and doc["mesh_sha256"] != mesh_hash(V, F):
-            raise IRBFError(f"{mesh}: changed since the session was saved (content hash differs)")
-        params = IRBFParams.from_dict(doc.get("params", {}))
-        handles = []
-        for k, item in enumerate(doc.get("handles", [])):
-            vertices = np.asarray(item["vertices"], dtype=np.int64)
-            if vertices.size == 0 or vertices.min() < 0 or vertices.max() >= V.shape[0]:
-                raise IRBFError(f"{path}: handle {k} has vertex indices out of range")
-            handles.append(EditorHandle(vertices=vertices,
-                                        center=np.asarray(item.get("center", V[vertices].mean(0)),
-                                                          dtype=np.float64),
-                                        transform=np.asarray(item["transform"], dtype=np.float64),
-                                        anchor=bool(item.get("anchor", False)),
-                                        name=str(item.get("name", f"handle {k + 1}"))))
-        self.params = params
-        self._set_mesh(V, F, str(mesh))
-        self.handles = handles
-        self._pending_scales = doc.get("sphere_scales", [])
-        self.undo_stack.clear()
-        self.redo_stack.clear()
-        if not self.background:
-            self._apply_pending_scales()
+        """Open a session: its mesh (checked against the stored hash) and its document. A bad
+        file leaves the current scene as it was."""
+        mesh, V, F, doc, pending = session.read_session(path)
+        self.autosave(force=True)
+        self.doc = doc
+        self._pending_scales = pending
+        self._set_mesh(V, F, mesh)
+        self.history.clear()
         self._changed()
-        self.status = f"opened session {path}"
-
-    def _apply_pending_scales(self):
-        pending = getattr(self, "_pending_scales", None)
-        if pending and self.sphere_scales is not None:
-            for item in pending:
-                b = int(item["index"])
-                if 0 <= b < self.sphere_scales.shape[0]:
-                    self.sphere_scales[b] = item["scale"]
-            self._apply_sphere_scales()
-            self._pending_scales = None
-
-
-_SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "weight_power", "constraint_weight",
-               "constraint_mode", "iterations")
+        self._autosaved_version = self.version
+        self._say(f"opened session {path}")

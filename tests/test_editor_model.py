@@ -191,3 +191,42 @@ def test_rim_weight_is_a_solve_setting_with_undo(model):
     assert np.allclose(model.posed[tip], target, atol=0.01)
     model.undo()
     assert model.params.rim_weight == 0.25 and model.deformer.params.rim_weight == 0.25
+
+
+def test_status_line_follows_every_command(model):
+    k = pose(model)
+    assert model.undo() and model.status == "undone"
+    assert model.redo() and model.status == "redone"
+    model.reset_pose()
+    assert model.status == "pose reset"  # not "redone" any more
+    model.select_handle(k)
+    assert "selected" in model.status
+    model.select_sphere(2)
+    assert model.selected_sphere == 2 and model.status == "selected sphere 2"
+    with pytest.raises(IRBFError):
+        model.select_sphere(10 ** 6)
+
+
+def test_distortion_is_per_vertex_stretch_and_follows_a_drag(model):
+    from irbf_core import VertexStretch
+
+    k = pose(model, lift=0.0)
+    model.set_display(show_distortion=True)
+    assert np.allclose(model.distortion, 1.0, atol=1e-3)  # at rest nothing is stretched
+    T = np.eye(4)
+    T[:3, :3] = [[1.6, 0, 0], [0, 1, 0], [0, 0, 1]]  # stretch the tip
+    model.begin_drag()
+    model.set_handle_transform(k, T)
+    model.step()
+    first = model.distortion.copy()
+    assert np.allclose(first, VertexStretch(model.V, model.F)(model.posed))
+    model.settle()
+    assert model.distortion.max() > 1.2 and not np.array_equal(model.distortion, first)
+
+
+def test_stats_give_the_worst_step_of_the_last_second(model):
+    pose(model)
+    model.frame_times.record(123.0)
+    model.set_handle_transform(1, np.eye(4))
+    model.step()
+    assert model.stats["worst_step_ms"] >= 123.0 and model.stats["step_ms"] < 123.0

@@ -5,6 +5,7 @@ import pytest
 
 from irbf_core import save_mesh
 from irbf_core.shapes import tuning_fork
+from irbf_editor import panels
 
 ps = pytest.importorskip("polyscope")
 
@@ -76,7 +77,7 @@ def test_drag_moves_the_mesh_and_the_picture(view):
 def test_distance_switch_keeps_the_pose(view):
     k = drag_left_prong(view)
     m = view.model
-    view._try(m.set_distance, "fmm")  # what the combo box calls
+    panels.try_command(m, m.set_distance, "fmm")  # what the combo box calls
     m.wait()
     ticks(40)
     tip = m.handles[k].vertices
@@ -94,17 +95,16 @@ def test_an_exception_in_a_frame_is_shown_and_the_app_goes_on(view, monkeypatch)
     ps.frame_tick()
     assert "boom" in m.error
     monkeypatch.undo()
-    m.error = ""
+    m.dismiss_error()
     drag_left_prong(view, dx=0.2)
     assert not m.error
 
 
 def test_spheres_and_centres_are_drawn(view):
-    view.show_spheres = True
-    view.show_centers = True
+    view.model.set_display(show_spheres=True, show_centers=True)
     ticks(2)
     assert ps.has_point_cloud("spheres") and ps.has_point_cloud("centers")
-    view.show_spheres = False
+    view.model.set_display(show_spheres=False)
     ticks(1)
     assert not ps.has_point_cloud("spheres")
 
@@ -123,21 +123,24 @@ def test_dropped_file_opens_and_bad_one_keeps_scene(view, tmp_path):
     assert "bad.stl" in view.model.error and view.model.V.shape == V.shape
 
 
-def test_gizmo_scaling_is_an_option(view):
+def test_gizmo_modes_translate_rotate_scale(view):
     drag_left_prong(view, dx=0.1)
     gizmo = next(iter(view.gizmos.values()))[0]
-    assert not gizmo.get_allow_scaling()
-    view.allow_gizmo_scaling = True
-    view._gizmo_layout = None
-    view.drawn_version = -1
+    assert gizmo.get_allow_translation() and not gizmo.get_allow_scaling()
+    view.run_action("gizmo_scale")  # the R key
     ticks(2)
-    assert next(iter(view.gizmos.values()))[0].get_allow_scaling()
+    gizmo = next(iter(view.gizmos.values()))[0]
+    assert gizmo.get_allow_scaling() and not gizmo.get_allow_translation()
+    view.run_action("gizmo_rotate")  # the E key
+    ticks(2)
+    gizmo = next(iter(view.gizmos.values()))[0]
+    assert gizmo.get_allow_rotation() and not gizmo.get_allow_scaling()
 
 
 def test_every_panel_section_draws_without_error(view):
     drag_left_prong(view, dx=0.1)
     view.expand_all = True
-    view.show_spheres = True
+    view.model.set_display(show_spheres=True, show_distortion=True)
     ticks(5)
     assert not view.model.error
     ps.screenshot_to_buffer(include_UI=True)

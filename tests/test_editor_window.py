@@ -35,7 +35,8 @@ def editor(tmp_path):
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(1.5)
     log = open(tmp_path / "editor.log", "w")
-    env = {**os.environ, "DISPLAY": display, "IRBF_CACHE_DIR": str(tmp_path / "cache")}
+    env = {**os.environ, "DISPLAY": display, "IRBF_CACHE_DIR": str(tmp_path / "cache"),
+           "IRBF_CONFIG_DIR": str(tmp_path / "config")}
     app = subprocess.Popen([sys.executable, "-m", "irbf_editor", "--demo", "fork"], cwd=ROOT,
                            env=env, stdout=log, stderr=subprocess.STDOUT)
     deadline = time.time() + 60
@@ -55,10 +56,17 @@ def test_click_adds_a_handle_and_the_gizmo_drags_the_mesh(editor):
     display, app, tmp = editor
     text = (tmp / "editor.log").read_text()
     assert app.poll() is None and "ready:" in text, text
-    # The fork stands upright in the middle of the view: shift+click on a prong's upper part.
+    # The window follows the screen (1280x800) and the fork stands upright in the space the
+    # panel leaves: shift+click on a prong's upper part.
+    from irbf_editor.window import initial_window_size, layout
+
+    W, H = initial_window_size((1280, 800))
+    lay = layout(W, H)
     before = grab(display, tmp / "0.png")
-    ys, xs = np.nonzero(np.abs(before - before[5, 640]).sum(axis=2) > 60)
-    middle = (xs > 350) & (xs < 900)
+    x_lo = lay.viewport[0] + 5
+    ys, xs = np.nonzero(np.abs(before - before[5, W - 5]).sum(axis=2) > 60)
+    middle = (xs > x_lo) & (xs < W - 5) & (ys < lay.viewport[3])
+    assert middle.sum() > 500, "the shape is not in the free part of the window"
     x0, y0 = int(np.median(xs[middle])), int(np.percentile(ys[middle], 20))
     xdo(display, "mousemove", x0, y0)
     xdo(display, "keydown", "shift", "click", 1, "keyup", "shift")

@@ -1,0 +1,246 @@
+"""Background precomputation.
+
+* :class:`Precomputer`: Deformers built in one background thread (``concurrent.futures``), for
+  the distance method in use (and the one shown beside it). A job can be cancelled (its
+  progress callback then says stop), reports its progress, and hands back its Deformer or its
+  error; the model shows both in the panel. Without a background it runs jobs at once (tests,
+  scripts).
+* :class:`Warmer`: the other distance methods precomputed ahead, into the on-disk cache, by
+  :func:`irbf_core.warm_cache` in one separate low-priority process (``os.nice``, "spawn"
+  start), so that switching to a ready method is a cache hit. Pending jobs are cancelled when
+  the mesh or a precomputation parameter changes.
+"""
+from __future__ import annotations
+
+import logging
+import os
+import threading
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+log = logging.getLogger("irbf_editor")
+
+#: Niceness of the warming process (higher is lower priority).
+WARM_NICENESS = 10
+
+
+def _message(exc):
+    from irbf_core import IRBFError
+
+    return str(exc) if isinstance(exc, IRBFError) else f"{type(exc).__name__}: {exc}"
+
+
+@dataclass
+class Job:
+    """One precomputation.
+
+    Attributes
+    ----------
+    tag : str
+        What it is for ("main": the method in use; "compare": the one shown beside it).
+    key : tuple
+        :func:`irbf_editor.document.precompute_key` of its parameters.
+    future : concurrent.futures.Future
+        Gives the Deformer.
+    progress : tuple of (float, str)
+        Last reported fraction and stage.
+    """
+
+    tag: str
+    key: tuple
+    future: Future
+    cancel_event: threading.Event = field(default_factory=threading.Event)
+    progress: tuple = (0.0, "queued")
+
+    def cancel(self):
+        self.cancel_event.set()
+        self.future.cancel()
+
+    @property
+    def cancelled(self):
+        return self.cancel_event.is_set() or self.future.cancelled()
+
+    @property
+    def error(self):
+        """One-line message of the job's failure, or '' (also while running, or cancelled)."""
+        from irbf_core import Cancelled
+
+        if not self.future.done() or self.future.cancelled():
+            return ""
+        exc = self.future.exception()
+        if exc is None or isinstance(exc, Cancelled):
+            return ""
+        return _message(exc)
+
+    def result(self):
+        """The Deformer, or None (failed, cancelled or still running)."""
+        if not self.future.done() or self.cancelled or self.future.exception() is not None:
+            return None
+        return self.future.result()
+
+
+class Precomputer:
+    """Builds Deformers off the GUI thread, one at a time, newest job per tag wins.
+
+    Parameters
+    ----------
+    background : bool
+        False runs every job at once in the caller's thread.
+    """
+
+    def __init__(self, background=True):
+        self.background = background
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="irbf-precompute") \
+            if background else None
+        self._jobs = []
+
+    def start(self, tag, key, V, F, params, density=None, cache=False):
+        """Queue a precomputation of (V, F) with ``params``; an earlier job of the same tag is
+        cancelled. Returns the :class:`Job`."""
+        self.cancel(tag)
+        job = Job(tag, key, Future())
+
+        def report(fraction, stage):
+            job.progress = (float(fraction), str(stage))
+            return not job.cancel_event.is_set()
+
+        def build():
+            from irbf_core import Deformer
+
+            return Deformer(V, F, params, progress=report, density=density, cache=cache)
+
+        if self._executor is None:
+            try:
+                job.future.set_result(build())
+            except Exception as exc:
+                job.future.set_exception(exc)
+        else:
+            job.future = self._executor.submit(build)
+        self._jobs.append(job)
+        return job
+
+    def cancel(self, tag=None):
+        """Cancel the jobs of ``tag`` (all jobs when None)."""
+        for job in self._jobs:
+            if tag is None or job.tag == tag:
+                job.cancel()
+
+    def running(self, tag):
+        """The live (not cancelled) job of ``tag``, or None."""
+        for job in reversed(self._jobs):
+            if job.tag == tag and not job.cancelled:
+                return job
+        return None
+
+    def finished(self):
+        """Jobs that ended since the last call (done or cancelled), oldest first."""
+        done = [j for j in self._jobs if j.future.done()]
+        self._jobs = [j for j in self._jobs if not j.future.done()]
+        return done
+
+    def wait(self, timeout=None):
+        """Block until every queued job ended."""
+        from concurrent.futures import wait
+
+        wait([j.future for j in self._jobs], timeout=timeout)
+
+    def shutdown(self):
+        self.cancel()
+        if self._executor is not None:
+            self._executor.shutdown(wait=False, cancel_futures=True)
+
+
+# ---------------------------------------------------------------------- the warming process
+def _lower_priority(niceness):
+    """Initializer of the warming process: run at low priority."""
+    try:
+        os.nice(niceness)
+    except (AttributeError, OSError):  # no os.nice on this platform: run as is
+        pass
+
+
+def _warm(V, F, params_dict, density, cache):
+    """In the warming process: the precomputation of one method into the on-disk cache."""
+    from irbf_core import IRBFParams, warm_cache
+
+    return warm_cache(V, F, IRBFParams.from_dict(params_dict), cache=cache, density=density)
+
+
+class Warmer:
+    """Precomputes other distance methods into the on-disk cache in a low-priority process.
+
+    Parameters
+    ----------
+    cache : bool or path
+        The cache the editor's Deformers read (True: the platform's folder).
+    enabled : bool
+        False does nothing (no cache to fill, or tests).
+    niceness : int
+    """
+
+    def __init__(self, cache=True, enabled=True, niceness=WARM_NICENESS):
+        self.cache = cache
+        self.enabled = bool(enabled and cache)
+        self.niceness = niceness
+        self._executor = None
+        self._futures = {}  # precompute key -> Future
+
+    def _pool(self):
+        if self._executor is None:
+            import multiprocessing
+
+            self._executor = ProcessPoolExecutor(
+                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_lower_priority, initargs=(self.niceness,))
+        return self._executor
+
+    def schedule(self, key, V, F, params, density=None):
+        """Queue the precomputation of ``params`` (key ``key``) unless it is queued or done."""
+        if not self.enabled:
+            return None
+        known = self._futures.get(key)
+        if known is not None and not known.cancelled() and \
+                (not known.done() or known.exception() is None):
+            return known
+        cache = str(self.cache) if self.cache is not True else True
+        future = self._pool().submit(_warm, V, F, params.to_dict(), density, cache)
+        self._futures[key] = future
+        log.info("warming %s in the background", params.distance)
+        return future
+
+    def status(self, key):
+        """'ready', 'computing', 'queued', 'failed: ...' or '' (never scheduled)."""
+        future = self._futures.get(key)
+        if future is None or future.cancelled():
+            return ""
+        if future.running():
+            return "computing"
+        if not future.done():
+            return "queued"
+        exc = future.exception()
+        return "ready" if exc is None else f"failed: {_message(exc)}"
+
+    def cancel_pending(self):
+        """Cancel jobs not started yet (one already running goes on to fill the cache)."""
+        for key, future in list(self._futures.items()):
+            if not future.done() and future.cancel():
+                del self._futures[key]
+        for key in [k for k, f in self._futures.items() if f.cancelled()]:
+            del self._futures[key]
+
+    def forget(self):
+        """A new mesh: cancel what is pending and forget every status."""
+        self.cancel_pending()
+        self._futures.clear()
+
+    def shutdown(self):
+        """Cancel pending jobs and end the warming process (the editor is closing)."""
+        if self._executor is None:
+            return
+        executor, self._executor = self._executor, None
+        processes = list(getattr(executor, "_processes", {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes:  # the process this Warmer started, by its handle
+            if process.is_alive():
+                process.terminate()
+        self._futures.clear()

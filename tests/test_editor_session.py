@@ -1,0 +1,106 @@
+"""Session files: the whole document written and read back equal; old and bad files."""
+import json
+
+import numpy as np
+import pytest
+
+from irbf_core import IRBFError, IRBFParams, load_mesh, save_mesh
+from irbf_core.shapes import tuning_fork
+from irbf_editor import session
+from irbf_editor.document import Document, EditorHandle, Key, documents_equal
+
+
+@pytest.fixture(scope="module")
+def fork(tmp_path_factory):
+    V, F = tuning_fork(subdivisions=2)
+    path = tmp_path_factory.mktemp("mesh") / "fork.obj"
+    save_mesh(path, V, F)
+    V, F = load_mesh(path)  # what the file holds (its hash is what sessions check)
+    return path, V, F
+
+
+def full_document(V):
+    rng = np.random.default_rng(3)
+    T = np.eye(4)
+    T[:3, :3] = np.linalg.qr(rng.normal(size=(3, 3)))[0] * np.sign(np.linalg.det(np.linalg.qr(rng.normal(size=(3, 3)))[0]))
+    T[:3, 3] = rng.normal(size=3) / 3
+    a = EditorHandle(vertices=np.array([0, 1, 2]), center=V[[0, 1, 2]].mean(0), anchor=True,
+                     name="base", uid=4)
+    b = EditorHandle(vertices=np.array([10, 11]), center=V[[10, 11]].mean(0), transform=T,
+                     name="tip", uid=7, mirror=4)
+    density = np.ones(V.shape[0])
+    density[5:9] = [2.5, 4.0, 1.0 / 3.0, 8.0]
+    scales = np.ones((6, 3))
+    scales[2] = [1.2, 0.9, 1.0 / 7.0]
+    return Document(params=IRBFParams(distance="fmm", n_centers=77, h=0.123456789),
+                    handles=[a, b], sphere_scales=scales, selected_handle=1,
+                    keys=[Key(0.0, {4: np.eye(4), 7: np.eye(4)}), Key(1.0 / 3.0, {4: np.eye(4), 7: T})],
+                    time=0.1, poses={"lifted": [a, b]}, symmetry=np.array([0.0, 1.0, 0.0, 0.125]),
+                    mirror_posing=True, density=density, next_uid=8)
+
+
+def test_a_session_reads_back_to_an_equal_document(fork, tmp_path):
+    path, V, F = fork
+    doc = full_document(V)
+    out = tmp_path / "s.json"
+    session.write_session(out, doc, path, V, F)
+    mesh, V2, F2, back, pending = session.read_session(out)
+    assert mesh == str(path.resolve()) and np.array_equal(V2, V)
+    # Sphere scales come back as pending entries until the spheres exist.
+    assert back.sphere_scales is None
+    assert pending == [{"index": 2, "scale": [1.2, 0.9, 1.0 / 7.0]}]
+    back.sphere_scales = np.ones((6, 3))
+    for item in pending:
+        back.sphere_scales[item["index"]] = item["scale"]
+    assert documents_equal(back, doc)
+    # and not equal when anything differs
+    back.keys[1].transforms[7][0, 3] += 1e-12
+    assert not documents_equal(back, doc)
+
+
+def test_version_1_sessions_still_load(fork, tmp_path):
+    path, V, F = fork
+    from irbf_editor.document import mesh_hash
+
+    old = {"version": 1, "mesh": str(path), "mesh_sha256": mesh_hash(V, F),
+           "params": IRBFParams().to_dict(),
+           "handles": [{"name": "h", "vertices": [3, 4], "center": V[[3, 4]].mean(0).tolist(),
+                        "transform": np.eye(4).tolist(), "anchor": True}],
+           "sphere_scales": []}
+    f = tmp_path / "old.json"
+    f.write_text(json.dumps(old))
+    _, _, _, doc, _ = session.read_session(f)
+    assert len(doc.handles) == 1 and doc.handles[0].anchor and doc.handles[0].uid == 1
+    assert doc.next_uid == 2 and doc.keys == [] and doc.symmetry is None
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["handles"][0].update(vertices=[10 ** 7]), "out of range"),
+    (lambda d: d["keys"].append({"time": "soon"}), "key 2"),
+    (lambda d: d.update(symmetry=[1, 2]), "symmetry"),
+    (lambda d: d.update(params={"nonsense": 1}), "nonsense"),
+    (lambda d: d["handles"][1].update(transform=[[1, 2], [3, 4]]), "4x4"),
+    (lambda d: d.update(density={"size": 3, "indices": [0], "values": [2.0]}), "density"),
+])
+def test_bad_sessions_say_which_file_and_what(fork, tmp_path, change, message):
+    path, V, F = fork
+    data = session.document_to_dict(full_document(V), path, V, F)
+    change(data)
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(data))
+    with pytest.raises(IRBFError, match=message) as info:
+        session.read_session(f)
+    assert "bad.json" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_autosave_path_is_per_mesh_content(fork, tmp_path):
+    path, V, F = fork
+    a = session.autosave_path(V, F, tmp_path)
+    b = session.autosave_path(V * 1.5, F, tmp_path)
+    assert a.parent == tmp_path and a != b
+    assert session.write_autosave(a, full_document(V), path, V, F) and a.exists()
+    assert session.is_session_file(a)
+    # an autosave that cannot be written is logged, not raised
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert session.write_autosave(blocker / "sub" / "a.json", full_document(V), path, V, F) is False

@@ -1,0 +1,99 @@
+"""Background precomputation: the thread for the method in use (cancel, progress, errors) and
+the low-priority process that gets the other distance methods ready in the cache."""
+import os
+import time
+
+import numpy as np
+import pytest
+
+from irbf_core import IRBFParams, save_mesh
+from irbf_core.shapes import tuning_fork
+from irbf_editor import EditorModel
+from irbf_editor.document import precompute_key
+from irbf_editor.worker import Precomputer, Warmer
+
+
+@pytest.fixture(scope="module")
+def fork():
+    return tuning_fork(subdivisions=2)
+
+
+def test_a_thread_job_reports_progress_and_gives_its_deformer(fork):
+    V, F = fork
+    p = Precomputer(background=True)
+    params = IRBFParams(n_centers=40)
+    job = p.start("main", precompute_key(params), V, F, params)
+    p.wait(120)
+    (done,) = p.finished()
+    d = done.result()
+    assert done is job and d is not None and d.m == 40 and done.error == ""
+    assert job.progress == (1.0, "basis")
+    p.shutdown()
+
+
+def test_a_newer_job_cancels_the_older_and_errors_are_one_line(fork):
+    V, F = fork
+    p = Precomputer(background=True)
+    p.start("main", ("a",), V, F, IRBFParams(n_centers=40))
+    p.start("main", ("b",), V, F, IRBFParams(n_centers=41))
+    bad = V.copy()
+    bad[0] = np.nan
+    c = p.start("other", ("c",), bad, F, IRBFParams())
+    p.wait(120)
+    finished = {j.key: j for j in p.finished()}
+    assert finished[("a",)].cancelled and finished[("a",)].result() is None
+    assert finished[("b",)].result().m == 41
+    assert "NaN" in c.error or "finite" in c.error, c.error
+    assert "\n" not in c.error and c.result() is None
+    p.shutdown()
+
+
+def test_other_methods_warm_in_a_niced_process_and_switching_keeps_the_pose(fork, tmp_path):
+    V, F = fork
+    path = tmp_path / "fork.obj"
+    save_mesh(path, V, F)
+    m = EditorModel(params=IRBFParams(n_centers=60), cache=tmp_path / "cache", background=True,
+                    warm_others=True)
+    m.open_mesh(path)
+    m.wait(120)
+    first = m.deformer
+    assert first is not None and m.method_status("euclidean") == "in use"
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2] - 10 * V[:, 0])], 0.08)
+    T = np.eye(4)
+    T[1, 3] = 0.3
+    m.set_handle_transform(k, T, record=True)
+    m.settle()
+    before = m.posed.copy()
+    deadline = time.time() + 300
+    while time.time() < deadline and m.method_status("fmm") != "ready":
+        time.sleep(0.5)
+    assert m.method_status("fmm") == "ready", m.method_status("fmm")
+    pids = list(m.warmer._executor._processes)  # it has run a job: its initializer ran
+    assert len(pids) == 1
+    assert os.getpriority(os.PRIO_PROCESS, pids[0]) >= os.getpriority(os.PRIO_PROCESS, 0) + 10
+    m.set_distance("fmm")
+    m.wait(120)  # a cache hit, in the thread
+    assert m.deformer.params.distance == "fmm" and m.deformer.cache_hit
+    m.step()  # adopt_pose: the first solve lands on the pose
+    tip = m.handles[k].vertices
+    assert np.allclose(m.posed[tip], before[tip], atol=0.01)
+    m.set_distance("euclidean")  # kept in memory: at once, no job
+    assert m.deformer is first and not m.busy()
+    m.shutdown()
+
+
+def test_pending_warm_jobs_are_cancelled(fork, tmp_path):
+    V, F = fork
+    w = Warmer(cache=tmp_path / "cache", enabled=True)
+    keys = []
+    for n in (30, 31, 32, 33):
+        params = IRBFParams(n_centers=n, distance="fmm")
+        keys.append(precompute_key(params))
+        w.schedule(keys[-1], V, F, params)
+    w.cancel_pending()
+    # At most the running job and the one already handed to the process remain.
+    assert sum(w.status(k) != "" for k in keys) <= 2
+    assert w.status(keys[-1]) == ""
+    w.shutdown()
+    assert w.status(keys[0]) == ""
