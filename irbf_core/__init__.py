@@ -5,19 +5,31 @@ voxel interior) -> ``spheres`` and ``sampling`` (rigidity spheres, IRBF centres)
 ``distances`` (interior distances) -> ``basis`` (IRBF rows) -> ``solver`` (local/global) ->
 ``deformer`` (the facade). No GUI imports here.
 """
+from .animation import Animation, bake, load_keys_json
 from .cache import cache_dir
 from .deformer import Deformer, IRBFParams, warm_cache
 from .distances import DISTANCE_LABELS, DISTANCE_METHODS
 from .errors import Cancelled, IRBFError
+from .export import is_sequence_pattern, read_glb_animation, write_glb, write_sequence
 from .handles import Handle, load_pose_json, load_sel_def, save_pose_json
 from .mesh_io import atomic_write, load_mesh, save_mesh
 from .metrics import VertexStretch
+from .regions import (SurfaceGraph, default_region_radius, geodesic_disc, grow_region, part_at,
+                      shrink_region)
 from .sampling import SAMPLING_METHODS
 from .shapes import creature, tuning_fork
+from .symmetry import (detect_symmetry, mirror_map, mirror_plane, mirror_region, reflect_points,
+                       reflect_transform)
+from .transforms import interpolate, nudge, transform_fields, transform_from_fields
 
 __version__ = "0.1.0"
 
 __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_mesh",
            "save_mesh", "load_pose_json", "save_pose_json", "load_sel_def", "atomic_write",
            "cache_dir", "warm_cache", "DISTANCE_METHODS", "DISTANCE_LABELS", "SAMPLING_METHODS",
-           "VertexStretch", "creature", "tuning_fork", "__version__"]
+           "VertexStretch", "creature", "tuning_fork",
+           "SurfaceGraph", "default_region_radius", "geodesic_disc", "grow_region", "shrink_region",
+           "part_at", "detect_symmetry", "mirror_map", "mirror_plane", "mirror_region",
+           "reflect_points", "reflect_transform", "interpolate", "nudge", "transform_fields",
+           "transform_from_fields", "Animation", "bake", "load_keys_json", "write_glb",
+           "write_sequence", "read_glb_animation", "is_sequence_pattern", "__version__"]

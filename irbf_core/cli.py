@@ -2,6 +2,7 @@
 
     irbf pose MESH (--handles POSE.json | --sel FILE.sel --def FILE.def) [--distance NAME]
               [--centers N] [--iterations N] [--report REPORT.json] -o OUT
+    irbf animate MESH --keys KEYS.json [--fps N] [--distance NAME] -o OUT.glb | OUT_%04d.obj
 
 Errors print one line on stderr (which file, what is wrong) and exit with status 2.
 """
@@ -59,7 +60,78 @@ def _build_parser():
                       help="recompute instead of reusing the on-disk precomputation")
     pose.add_argument("--quiet", action="store_true", help="no progress on stderr")
     pose.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
+    _add_animate_parser(sub, defaults)
     return ap
+
+
+def _add_animate_parser(sub, defaults):
+    from .distances import DISTANCE_METHODS
+
+    anim = sub.add_parser("animate", help="bake keyframed handles into an animation (.glb or a mesh sequence)")
+    anim.add_argument("mesh", help="input mesh (.obj .ply .off .stl .glb)")
+    anim.add_argument("--keys", required=True,
+                      help='KEYS.json: {"handles": [{"vertices": [...]}], "keys": [{"time": t, '
+                           '"transforms": [4x4 per handle]}]}')
+    anim.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    anim.add_argument("--distance", default=defaults.distance, choices=sorted(DISTANCE_METHODS))
+    anim.add_argument("--centers", type=int, default=defaults.n_centers, help="number of IRBF centres")
+    anim.add_argument("--report", help="write a JSON report of frames, iterations and timings here")
+    anim.add_argument("-o", "--output", required=True,
+                      help="OUT.glb (morph targets), or a numbered pattern such as OUT_%%04d.obj")
+    anim.add_argument("--no-cache", action="store_true",
+                      help="recompute instead of reusing the on-disk precomputation")
+    anim.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    anim.add_argument("--debug", action="store_true", help="show tracebacks of unexpected errors")
+
+
+def cmd_animate(args):
+    from .animation import bake, load_keys_json
+    from .deformer import Deformer, IRBFParams
+    from .export import is_sequence_pattern, write_glb, write_sequence
+    from .handles import Handle
+    from .mesh_io import load_mesh
+
+    out = Path(args.output)
+    sequence = is_sequence_pattern(out)
+    if not sequence and out.suffix.lower() != ".glb":
+        raise IRBFError(f"{out}: write a .glb, or a numbered sequence such as OUT_%04d.obj")
+    if not sequence and out.resolve() == Path(args.mesh).resolve():
+        raise IRBFError(f"{out}: is the input mesh; choose another output")
+    if not out.parent.resolve().is_dir():  # before the work, not after it
+        raise IRBFError(f"{out}: folder {out.parent} does not exist")
+    timings = {}
+    t = time.perf_counter()
+    V, F = load_mesh(args.mesh)
+    timings["load"] = time.perf_counter() - t
+    handles, animation = load_keys_json(args.keys, V)
+    params = IRBFParams(distance=args.distance, n_centers=args.centers)
+    progress = None if args.quiet else _progress_printer(sys.stderr)
+    t = time.perf_counter()
+    deformer = Deformer(V, F, params, progress=progress, cache=not args.no_cache)
+    timings["precompute"] = time.perf_counter() - t
+    t = time.perf_counter()
+    deformer.set_handles([Handle(h.vertices, T) for h, T in zip(handles, animation.transforms[0])])
+    times, frames, iterations = bake(deformer, animation, args.fps)
+    timings["bake"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if sequence:
+        write_sequence(out, F, frames)
+    else:
+        write_glb(out, F, V, frames, times, name=Path(args.mesh).stem)
+    timings["write"] = time.perf_counter() - t
+    report = {"mesh": str(args.mesh), "output": str(out), "vertices": int(V.shape[0]),
+              "frames": int(times.size), "fps": float(args.fps), "duration_s": float(times[-1] - times[0]),
+              "distance": args.distance, "centers": int(deformer.m),
+              "iterations_per_frame": {"mean": float(iterations.mean()), "max": int(iterations.max())},
+              "cache_hit": bool(deformer.cache_hit), "timings_s": timings}
+    if args.report:
+        from .mesh_io import atomic_write
+        atomic_write(args.report, json.dumps(report, indent=2).encode())
+    if not args.quiet:
+        sys.stderr.write(f"wrote {out}: {times.size} frames at {args.fps:g} fps "
+                         f"(precompute {timings['precompute']:.2f} s, bake {timings['bake']:.2f} s, "
+                         f"write {timings['write']:.2f} s)\n")
+    return 0
 
 
 def cmd_pose(args):
@@ -134,6 +206,8 @@ def main(argv=None):
     try:
         if args.command == "pose":
             return cmd_pose(args)
+        if args.command == "animate":
+            return cmd_animate(args)
     except IRBFError as exc:
         sys.stderr.write(f"irbf: error: {exc}\n")
         return 2
