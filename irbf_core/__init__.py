@@ -10,7 +10,8 @@ from .cache import cache_dir
 from .deformer import Deformer, IRBFParams, warm_cache
 from .distances import DISTANCE_LABELS, DISTANCE_METHODS
 from .errors import Cancelled, IRBFError
-from .export import is_sequence_pattern, read_glb_animation, write_glb, write_sequence
+from .export import (frame_path, is_sequence_pattern, read_glb_animation, write_glb,
+                     write_sequence)
 from .handles import Handle, load_pose_json, load_sel_def, save_pose_json
 from .mesh_io import atomic_write, load_mesh, save_mesh
 from .metrics import VertexStretch
@@ -32,4 +33,4 @@ __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_m
            "part_at", "detect_symmetry", "mirror_map", "mirror_plane", "mirror_region",
            "reflect_points", "reflect_transform", "interpolate", "nudge", "transform_fields",
            "transform_from_fields", "Animation", "bake", "load_keys_json", "write_glb",
-           "write_sequence", "read_glb_animation", "is_sequence_pattern", "__version__"]
+           "write_sequence", "read_glb_animation", "is_sequence_pattern", "frame_path", "__version__"]

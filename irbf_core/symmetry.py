@@ -118,12 +118,40 @@ def _refine(closest, p, S, iterations):
     return p
 
 
+def _polish(closest, p, S):
+    """Minimise the mean squared distance of the mirrored samples to the surface over the
+    plane's normal (two angles about it) and offset (Nelder-Mead from ``p``)."""
+    from scipy.optimize import minimize
+
+    n0 = p[:3]
+    a = np.eye(3)[int(np.argmin(np.abs(n0)))]
+    u = np.cross(n0, a)
+    u /= np.linalg.norm(u)
+    w = np.cross(n0, u)
+    scale = closest.diagonal
+
+    def plane_of(x):
+        n = n0 + x[0] * u + x[1] * w
+        n /= np.linalg.norm(n)
+        return np.array([*n, p[3] + x[2] * scale])
+
+    def cost(x):
+        d, _ = closest(reflect_points(S, plane_of(x)))
+        return float(np.mean(d ** 2)) / scale ** 2
+
+    simplex = np.vstack([np.zeros(3), np.diag([0.02, 0.02, 0.005])])
+    res = minimize(cost, np.zeros(3), method="Nelder-Mead",
+                   options={"xatol": 1e-8, "fatol": 1e-16, "initial_simplex": simplex, "maxiter": 400})
+    return plane_of(res.x) if res.fun <= cost(np.zeros(3)) else p
+
+
 def detect_symmetry(V, F, samples=SYMMETRY_SAMPLES, iterations=ICP_ITERATIONS):
     """The shape's best mirror plane.
 
     Candidates are the three principal planes of the surface (area-weighted, through its
     centroid) and the three planes of the coordinate axes through it; each is scored by
-    :func:`symmetry_error`, the two best are refined by ICP, and the better refined one wins.
+    :func:`symmetry_error`, the two best are refined by ICP and then by minimising the mean
+    squared distance of the mirrored samples to the surface, and the better one wins.
 
     Returns
     -------
@@ -141,7 +169,7 @@ def detect_symmetry(V, F, samples=SYMMETRY_SAMPLES, iterations=ICP_ITERATIONS):
     scored = sorted(candidates, key=lambda p: symmetry_error(V, F, p, S, closest))
     best = None
     for p in scored[:2]:
-        p = _refine(closest, p, S, iterations)
+        p = _polish(closest, _refine(closest, p, S, iterations), S)
         e = symmetry_error(V, F, p, S, closest)
         if best is None or e < best[1]:
             best = (p, e)

@@ -102,6 +102,8 @@ class Document:
         Moving a mirrored handle moves its partner by the reflected transform.
     density : (n,) float64 array or None
         Painted per-vertex centre density (1 is neutral) for adaptive sampling.
+    fps : float
+        Frames per second of the timeline (stepping, playback, export).
     next_uid : int
     """
 
@@ -115,6 +117,7 @@ class Document:
     symmetry: np.ndarray | None = None
     mirror_posing: bool = False
     density: np.ndarray | None = None
+    fps: float = 30.0
     next_uid: int = 1
 
     def copy(self):

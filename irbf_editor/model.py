@@ -16,9 +16,13 @@ from pathlib import Path
 import numpy as np
 
 from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, Handle, IRBFError, IRBFParams,
-                       VertexStretch, save_mesh)
+                       SurfaceGraph, VertexStretch, bake, default_region_radius, detect_symmetry,
+                       frame_path, geodesic_disc, grow_region, is_sequence_pattern, mirror_map, mirror_plane,
+                       mirror_region, nudge, part_at, reflect_transform, save_mesh, save_pose_json,
+                       shrink_region, transform_fields, transform_from_fields, write_glb,
+                       write_sequence)
 
-from . import session
+from . import poses, saving, session, timeline
 from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
 from .frametimes import FrameTimes
 from .history import History
@@ -54,9 +58,12 @@ class EditorModel:
     warm_others : bool or None
         Precompute the other distance methods into the cache in a low-priority process
         (default: when ``background`` and ``cache``).
+    clock : callable
+        Seconds, monotonic: playback and step-time statistics (tests pass their own).
     """
 
-    def __init__(self, params=None, cache=True, background=True, warm_others=None):
+    def __init__(self, params=None, cache=True, background=True, warm_others=None,
+                 clock=time.monotonic):
         self.doc = Document(params=(params or IRBFParams()).check())
         self.history = History()
         self.cache = cache
@@ -79,7 +86,8 @@ class EditorModel:
         self.error = ""
         self.stats = {"solve_ms": 0.0, "eval_ms": 0.0, "step_ms": 0.0, "worst_step_ms": 0.0,
                       "energy": 0.0, "constraint_error": 0.0}
-        self.frame_times = FrameTimes()
+        self.clock = clock
+        self.frame_times = FrameTimes(clock=clock)
         self._pending_scales = None
         self._settle = 0
         self._handles_changed = True
@@ -88,6 +96,17 @@ class EditorModel:
         self.restore_offer = None   # path of an autosave the user may restore
         self._autosaved_version = 0
         self._autosaved_at = time.monotonic()
+        self._graph = None          # SurfaceGraph of the mesh (regions)
+        self._mirror = None         # (plane bytes, vertex mirror map)
+        self._stroke = None         # the brush stroke under way: "region" or "density"
+        self.playing = False
+        self._play_clock = None
+        self.compare = None         # the comparison: {"method", "deformer", "topology", "frames"}
+        self.compare_posed = None   # (n, 3) float32 positions under the compared method
+        self.compare_version = 0    # bumps when compare_posed changes
+        self.save_folder = saving.default_save_folder()
+        self.pending_save = None    # a save over an existing file, waiting for confirmation
+        self.save_log = []          # SaveRecord of every save
 
     # ------------------------------------------------------------------ document fields
     @property
@@ -131,6 +150,9 @@ class EditorModel:
     def _changed(self, topology=True):
         """The document changed: solve again (refactor when ``topology``), redraw."""
         self._handles_changed = self._handles_changed or topology
+        if self.compare is not None:
+            self.compare["topology"] = self.compare.get("topology", False) or topology
+            self.compare["settle"] = SETTLE_FRAMES
         self._settle = SETTLE_FRAMES
         self.version += 1
 
@@ -178,11 +200,14 @@ class EditorModel:
         self.deformer = None
         self._deformer_key = self._target_key = None
         self._deformers = {}
-        self._mesh_changed_hook()
+        self._graph = None
+        self._mirror = None
+        self._stroke = None
+        self.playing = False
+        self.compare = None
+        self.compare_posed = None
+        self.display = self.display.changed(compare_method=None)
         self._rebuild()
-
-    def _mesh_changed_hook(self):
-        """Per-mesh caches of the features (regions, symmetry, comparison) are dropped here."""
 
     def _current_key(self):
         return precompute_key(self.doc.params, self.doc.density)
@@ -236,11 +261,8 @@ class EditorModel:
             self._keep(job.key, d)
             if job.tag == "main" and job.key == self._target_key:
                 self._install(d, job.key)
-            else:
-                self._job_finished_hook(job, d)
-
-    def _job_finished_hook(self, job, deformer):
-        """Other tags (the comparison) install their Deformer here."""
+            elif job.tag == "compare" and self.compare is not None and job.key == self._compare_key():
+                self._attach_compare(d)
 
     def _keep(self, key, d):
         """Keep a Deformer in memory; drop those of other precomputation settings."""
@@ -266,11 +288,12 @@ class EditorModel:
         self._say(f"ready: {DISTANCE_LABELS.get(d.params.distance, d.params.distance)} distance, "
                   f"{d.m} centres, {nb} spheres" + (" (from cache)" if d.cache_hit else ""))
         log.info(self.status)
-        self._installed_hook(old, d)
+        if self.compare is not None and self.compare["method"] == d.params.distance and old is not None:
+            # Switched to the method shown beside: show the one left instead.
+            self.display = self.display.changed(compare_method=old.params.distance)
+            self.compare = {"method": old.params.distance, "deformer": None}
+            self._attach_compare(old)
         self._schedule_warm()
-
-    def _installed_hook(self, old, new):
-        """Features that follow the deformer in use (the comparison) react here."""
 
     def _schedule_warm(self):
         """Queue the other distance methods (same settings) for the warming process."""
@@ -473,6 +496,9 @@ class EditorModel:
         self._check_handle(k)
         self._record()
         self.doc.handles[k].anchor = bool(anchor)
+        partner = self._partner(k)
+        if partner >= 0:
+            self.doc.handles[partner].anchor = bool(anchor)
         self._changed(topology=False)
         self._say(f"{self.doc.handles[k].name} is {'an anchor' if anchor else 'free'}")
 
@@ -493,8 +519,19 @@ class EditorModel:
         self._move_handle(k, T)
 
     def _move_handle(self, k, T):
-        self.doc.handles[k].transform = np.array(T, dtype=np.float64)
+        h = self.doc.handles[k]
+        h.transform = np.array(T, dtype=np.float64)
+        partner = self._partner(k)
+        if partner >= 0:
+            self.doc.handles[partner].transform = reflect_transform(h.transform, self.doc.symmetry)
         self._changed(topology=False)
+
+    def _partner(self, k):
+        """Index of handle k's mirror partner when mirror posing is on, else -1."""
+        h = self.doc.handles[k]
+        if not self.doc.mirror_posing or self.doc.symmetry is None or h.mirror is None:
+            return -1
+        return self.doc.handle_index(h.mirror)
 
     def set_handle_from_gizmo(self, k, G):
         """The gizmo of handle k is at world matrix G (what a gizmo drag reports)."""
@@ -528,6 +565,8 @@ class EditorModel:
             raise IRBFError(f"unknown parameter '{name}'")
         if getattr(self.doc.params, name) == value:
             return
+        if name == "sampling" and value == "adaptive" and self.doc.density is None:
+            raise IRBFError("adaptive sampling follows a painted density: paint one first")
         new = replace(self.doc.params, **{name: value}).check()
         self._record()
         self.doc.params = new
@@ -583,7 +622,10 @@ class EditorModel:
             d.set_sphere_transforms(self._sphere_matrices(len(d.spheres)))
 
     def _solving_deformers(self):
-        return [] if self.deformer is None else [self.deformer]
+        out = [] if self.deformer is None else [self.deformer]
+        if self.compare is not None and self.compare.get("deformer") is not None:
+            out.append(self.compare["deformer"])
+        return out
 
     def _apply_pending_scales(self):
         pending = self._pending_scales
@@ -597,16 +639,19 @@ class EditorModel:
     # ------------------------------------------------------------------ display settings
     def set_display(self, **changes):
         """Change what the view shows or what the mouse does (see DisplaySettings)."""
+        if changes.get("compare_method") is not None:
+            if changes["compare_method"] not in DISTANCE_METHODS:
+                raise IRBFError(f"unknown distance '{changes['compare_method']}'")
+            if changes["compare_method"] == self.doc.params.distance:
+                raise IRBFError("compare with another distance method than the one in use")
         new = self.display.changed(**changes)
         old, self.display = self.display, new
         self.version += 1
         if new.show_distortion and not old.show_distortion:
             self._update_distortion()
-        self._display_changed_hook(old, new)
-        self._say(", ".join(f"{k} = {v}" for k, v in changes.items()))
-
-    def _display_changed_hook(self, old, new):
-        """Features driven by display settings (the comparison) react here."""
+        if new.compare_method != old.compare_method:
+            self._start_compare(new.compare_method)
+        self._say(", ".join(f"{k.replace('_', ' ')} = {v}" for k, v in changes.items()))
 
     def _update_distortion(self):
         if self.V is None or self.posed is None:
@@ -616,6 +661,405 @@ class EditorModel:
             self._stretch = VertexStretch(self.V, self.F)
         self.distortion = self._stretch(self.posed)
 
+
+    # ------------------------------------------------------------------ regions
+    def graph(self):
+        """The surface graph of the mesh (built on first use)."""
+        self._require_mesh()
+        if self._graph is None:
+            self._graph = SurfaceGraph(self.V, self.F)
+        return self._graph
+
+    def region_radius(self, point=None):
+        """Geodesic radius of a clicked handle: the display setting (a fraction of the
+        diagonal) or the mesh's default at ``point``."""
+        if self.display.region_radius is not None:
+            return self.display.region_radius * self.diagonal()
+        return default_region_radius(self.graph(), point)
+
+    def _rest_point(self, point):
+        """The rest position of the vertex nearest ``point`` on the shape as drawn (posed)."""
+        P = self.posed if self.posed is not None else self.V
+        return self.V[int(np.argmin(np.linalg.norm(P - np.asarray(point, dtype=np.float64), axis=1)))]
+
+    def add_handle_at(self, point, radius=None, anchor=False):
+        """Shift+click: a handle of the geodesic disc around ``point`` (on the shape as drawn);
+        ``radius`` defaults to :meth:`region_radius`. Returns its index."""
+        self._require_mesh()
+        rest = self._rest_point(point)
+        r = self.region_radius(rest) if radius is None else float(radius)
+        vertices = geodesic_disc(self.graph(), rest, r)
+        self._record()
+        return self._append_handle(self._new_handle(vertices, anchor))
+
+    def add_part_handle(self, point, anchor=False):
+        """A handle of the whole part (limb, tail, head) under ``point``: cut where it is
+        narrowest for its size (:func:`irbf_core.part_at`)."""
+        self._require_mesh()
+        vertices = part_at(self.graph(), self._rest_point(point))
+        self._record()
+        k = self._append_handle(self._new_handle(vertices, anchor))
+        self._say(f"added {self.doc.handles[k].name}: the part under the cursor, {vertices.size} vertices")
+        return k
+
+    def grow_handle(self, k):
+        """Handle k's region and its neighbours (one ring)."""
+        self._check_handle(k)
+        grown = grow_region(self.graph(), self.doc.handles[k].vertices)
+        self._record()
+        self._set_region(k, grown)
+        self._say(f"{self.doc.handles[k].name} grown to {grown.size} vertices")
+
+    def shrink_handle(self, k):
+        """Handle k's region without its outer ring (refused when nothing would be left)."""
+        self._check_handle(k)
+        shrunk = shrink_region(self.graph(), self.doc.handles[k].vertices)
+        if shrunk.size == 0:
+            raise IRBFError(f"{self.doc.handles[k].name} is one ring thin: nothing would be left")
+        self._record()
+        self._set_region(k, shrunk)
+        self._say(f"{self.doc.handles[k].name} shrunk to {shrunk.size} vertices")
+
+    # ------------------------------------------------------------------ brushes
+    def begin_stroke(self, kind=None):
+        """Start a brush stroke ("region": paint the selected handle's region, a new handle if
+        none is selected; "density": paint centre density). One undo step per stroke; the
+        solve waits for the stroke's end."""
+        self._require_mesh()
+        kind = kind or ("density" if self.display.tool == "density" else "region")
+        if kind not in ("region", "density"):
+            raise IRBFError(f"unknown brush '{kind}'")
+        self._record()
+        self._stroke = kind
+        self._stroke_new_handle = kind == "region" and self.doc.selected_handle < 0
+        self._say(f"painting {kind}")
+
+    def paint(self, point, erase=False):
+        """One dab of the brush at ``point`` (on the shape as drawn), radius
+        ``display.brush_radius`` of the diagonal: adds to (or, with ``erase``, removes from) the
+        region, or sets the density to ``display.density_value`` (erase: back to 1)."""
+        if self._stroke is None:
+            raise IRBFError("begin a stroke first")
+        rest = self._rest_point(point)
+        disc = geodesic_disc(self.graph(), rest, self.display.brush_radius * self.diagonal())
+        if self._stroke == "density":
+            if self.doc.density is None:
+                self.doc.density = np.ones(self.V.shape[0])
+            self.doc.density[disc] = 1.0 if erase else self.display.density_value
+            self.version += 1
+            return
+        if self._stroke_new_handle:
+            if erase:
+                return
+            self._append_handle(self._new_handle(disc))
+            self._stroke_new_handle = False
+            return
+        k = self.doc.selected_handle
+        h = self.doc.handles[k]
+        region = np.setdiff1d(h.vertices, disc) if erase else np.union1d(h.vertices, disc)
+        h.vertices = region.astype(np.int64)
+        self.version += 1
+
+    def end_stroke(self):
+        """Finish the stroke: the painted region takes effect (a handle painted away is
+        deleted), or the density does (recomputed when sampling is adaptive)."""
+        kind, self._stroke = self._stroke, None
+        if kind is None:
+            return
+        if kind == "density":
+            self._sync_deformer()
+            self._changed(topology=False)
+            self._say("density painted" + (": recomputing the centres" if self.busy() else
+                                           " (use it: Recompute with painted density)"))
+            return
+        k = self.doc.selected_handle
+        if k >= 0:
+            h = self.doc.handles[k]
+            if h.vertices.size == 0:
+                self.doc.handles.pop(k)
+                self.doc.selected_handle = len(self.doc.handles) - 1
+                self._say(f"{h.name} painted away")
+            else:
+                self._set_region(k, h.vertices)
+                self._say(f"{h.name}: {h.vertices.size} vertices")
+        self._changed()
+
+    def use_painted_density(self):
+        """Recompute the centres by adaptive sampling of the painted density."""
+        if self.doc.density is None:
+            raise IRBFError("paint a density first (the density brush)")
+        if self.doc.params.sampling == "adaptive":
+            self._sync_deformer()
+            self._say("centres follow the painted density")
+            return
+        self.set_param("sampling", "adaptive")
+
+    def clear_density(self):
+        if self.doc.density is None:
+            self._say("no density painted")
+            return
+        self._record()
+        self.doc.density = None
+        if self.doc.params.sampling == "adaptive":
+            self.doc.params = replace(self.doc.params, sampling="fps")
+        self._sync_deformer()
+        self._changed(topology=False)
+        self._say("density cleared")
+
+    # ------------------------------------------------------------------ symmetry
+    def detect_symmetry(self):
+        """Find the shape's mirror plane (principal planes refined by ICP) and use it."""
+        self._require_mesh()
+        p, error = detect_symmetry(self.V, self.F)
+        self._record()
+        self.doc.symmetry = p
+        self._mirror = None
+        self.version += 1
+        self._say(f"mirror plane n = {np.round(p[:3], 3).tolist()}, d = {p[3]:.4g} "
+                  f"(mirrored surface within {100 * error:.2f}% of the diagonal, rms)")
+        return error
+
+    def set_symmetry_plane(self, normal, offset):
+        """Use the plane ``normal . x = offset`` as the mirror."""
+        p = mirror_plane(normal, offset)
+        self._record()
+        self.doc.symmetry = p
+        self._mirror = None
+        self.version += 1
+        self._say(f"mirror plane n = {np.round(p[:3], 3).tolist()}, d = {p[3]:.4g}")
+
+    def set_mirror_posing(self, on=True):
+        """With mirror posing on, moving a mirrored handle moves its partner by the reflected
+        transform."""
+        if on and self.doc.symmetry is None:
+            raise IRBFError("set or detect a mirror plane first")
+        self._record()
+        self.doc.mirror_posing = bool(on)
+        if on:  # partners take the reflection of the handle that has one
+            for h in self.doc.handles:
+                j = self.doc.handle_index(h.mirror) if h.mirror is not None else -1
+                if j >= 0 and h.uid < self.doc.handles[j].uid:
+                    self.doc.handles[j].transform = reflect_transform(h.transform, self.doc.symmetry)
+        self._changed(topology=False)
+        self._say("mirror posing " + ("on" if on else "off"))
+
+    def mirror_map(self):
+        """Vertex mirror map (n,) of the current plane (cached)."""
+        if self.doc.symmetry is None:
+            raise IRBFError("set or detect a mirror plane first")
+        key = self.doc.symmetry.tobytes()
+        if self._mirror is None or self._mirror[0] != key:
+            self._mirror = (key, mirror_map(self.V, self.doc.symmetry)[0])
+        return self._mirror[1]
+
+    def mirror_handle(self, k):
+        """Add the mirror image of handle k (its region mirrored, its transform reflected),
+        linked to it for mirror posing. Returns the new handle's index."""
+        self._check_handle(k)
+        h = self.doc.handles[k]
+        if h.mirror is not None and self.doc.handle_index(h.mirror) >= 0:
+            raise IRBFError(f"{h.name} has a mirror already")
+        vertices = mirror_region(h.vertices, self.mirror_map())
+        if np.intersect1d(vertices, h.vertices).size > 0.5 * h.vertices.size:
+            raise IRBFError(f"{h.name} lies on the mirror plane: its mirror image is itself")
+        self._record()
+        m = self._new_handle(vertices, h.anchor, name=f"{h.name} (mirror)")
+        m.transform = reflect_transform(h.transform, self.doc.symmetry)
+        m.mirror, h.mirror = h.uid, m.uid
+        k2 = self._append_handle(m)
+        self._say(f"added {m.name}: {vertices.size} vertices")
+        return k2
+
+    # ------------------------------------------------------------------ transform fields
+    def handle_fields(self, k):
+        """(translate (3,), rotate in degrees (3,), scale (3,)) of handle k about its pivot."""
+        self._check_handle(k)
+        h = self.doc.handles[k]
+        return transform_fields(h.transform, h.center)
+
+    def set_handle_fields(self, k, translate, rotate, scale, record=True):
+        """Type the transform of handle k: translation of its pivot, Euler degrees (x, y, z of
+        the world), scale along its axes."""
+        self._check_handle(k)
+        T = transform_from_fields(translate, rotate, scale, self.doc.handles[k].center)
+        self.set_handle_transform(k, T, record=record)
+        self._say(f"{self.doc.handles[k].name}: moved to typed values")
+
+    def nudge_handle(self, k, kind, delta, space=None, record=True):
+        """Drag a transform field of handle k by ``delta`` (3,): translate, rotate (degrees)
+        or scale, along world or local axes (default: the gizmo's)."""
+        self._check_handle(k)
+        h = self.doc.handles[k]
+        T = nudge(h.transform, h.center, kind, delta, space or self.display.gizmo_space)
+        self.set_handle_transform(k, T, record=record)
+        self._say(f"{h.name}: {kind} by {np.round(np.asarray(delta, float), 4).tolist()}")
+
+    # ------------------------------------------------------------------ timeline
+    def set_fps(self, fps):
+        fps = float(fps)
+        if not (np.isfinite(fps) and 1 <= fps <= 240):
+            raise IRBFError("fps must be between 1 and 240")
+        self._record()
+        self.doc.fps = fps
+        self.version += 1
+        self._say(f"{fps:g} frames per second")
+
+    def add_key(self, time=None):
+        """Key the handles' transforms at ``time`` (default: the current time)."""
+        t = self.doc.time if time is None else float(time)
+        self._record()
+        j = timeline.add_key(self.doc, t)
+        self.doc.time = t
+        self.version += 1
+        self._say(f"key {j + 1} of {len(self.doc.keys)} at {t:.3f} s")
+        return j
+
+    def delete_key(self, index=None):
+        """Delete key ``index`` (default: the one at the current time)."""
+        j = timeline.key_index(self.doc, self.doc.time) if index is None else int(index)
+        if j < 0:
+            raise IRBFError("no key at the current time")
+        if not 0 <= j < len(self.doc.keys):
+            raise IRBFError(f"no key {j} (there are {len(self.doc.keys)})")
+        self._record()
+        key = timeline.delete_key(self.doc, j)
+        self.version += 1
+        self._say(f"deleted the key at {key.time:.3f} s")
+
+    def set_time(self, t, record=True):
+        """Go to time ``t`` (seconds): keyed handles take their interpolated transforms. A
+        scrub records one undo step (``begin_drag``, then ``record=False``)."""
+        t = float(t)
+        if not np.isfinite(t) or t < 0:
+            raise IRBFError("time must be finite and non-negative")
+        if record:
+            self._record()
+        timeline.apply_time(self.doc, t)
+        self._changed(topology=False)
+        self._say(f"time {t:.3f} s")
+
+    def step_frame(self, direction):
+        self.set_time(max(0.0, self.doc.time + np.sign(direction) / self.doc.fps))
+
+    def jump_key(self, direction):
+        t = timeline.neighbour_key_time(self.doc, self.doc.time, direction)
+        if t is None:
+            self._say("no key " + ("after" if direction > 0 else "before") + " this time")
+            return
+        self.set_time(t)
+
+    def play(self):
+        """Play the keys from the current time (looping from the first key at the last)."""
+        if len(self.doc.keys) < 2:
+            raise IRBFError("key at least two poses to play")
+        self._record()
+        self.playing = True
+        self._play_clock = self.clock()
+        start, end = timeline.time_range(self.doc)
+        if not start <= self.doc.time < end:
+            timeline.apply_time(self.doc, start)
+        self._say("playing")
+
+    def stop(self):
+        self.playing = False
+        self._say(f"stopped at {self.doc.time:.3f} s")
+
+    def toggle_play(self):
+        self.stop() if self.playing else self.play()
+
+    def advance(self, dt):
+        """Playback moves on by ``dt`` seconds (the frame loop passes the wall-clock time)."""
+        start, end = timeline.time_range(self.doc)
+        t = self.doc.time + float(dt)
+        if t > end:
+            t = start + (t - start) % max(end - start, 1e-9)
+        timeline.apply_time(self.doc, t)
+        self._changed(topology=False)
+
+    def _advance_playback(self):
+        now = self.clock()
+        dt, self._play_clock = now - (self._play_clock or now), now
+        self.advance(min(dt, 0.25))  # a slow frame does not skip a whole motion
+
+    # ------------------------------------------------------------------ pose library
+    def store_pose(self, name):
+        """Store the handles under ``name`` in the session's pose library."""
+        self._record()
+        name = poses.store_pose(self.doc, name)
+        self.version += 1
+        self._say(f"stored pose '{name}'")
+
+    def apply_pose(self, name):
+        """Give the handles the transforms of stored pose ``name`` (adding its missing handles)."""
+        if name not in self.doc.poses:
+            raise IRBFError(f"no pose named '{name}'")
+        self._record()
+        set_count, added = poses.apply_pose(self.doc, name)
+        if self.deformer is not None:
+            self.deformer.reset_pose()  # a jump: start again from the handles
+        self._changed(topology=added > 0)
+        self._say(f"applied pose '{name}': {set_count} handles set, {added} added")
+
+    def delete_pose(self, name):
+        if name not in self.doc.poses:
+            raise IRBFError(f"no pose named '{name}'")
+        self._record()
+        poses.delete_pose(self.doc, name)
+        self.version += 1
+        self._say(f"deleted pose '{name}'")
+
+    # ------------------------------------------------------------------ comparison
+    def _compare_key(self):
+        return precompute_key(replace(self.doc.params, distance=self.compare["method"]), self.doc.density)
+
+    def _start_compare(self, method):
+        """Show the pose under ``method`` too (None: stop)."""
+        if method is None:
+            self.compare = None
+            self.compare_posed = None
+            self.precomputer.cancel("compare")
+            return
+        self.compare = {"method": method, "deformer": None}
+        key = self._compare_key()
+        if key in self._deformers and self._deformers[key] is not self.deformer:
+            self._attach_compare(self._deformers[key])
+            return
+        params = replace(self.doc.params, distance=method)
+        self.precomputer.start("compare", key, self.V, self.F, params, self._density_for(params),
+                               self.cache)
+        if not self.background:
+            self.poll()
+
+    def _attach_compare(self, d):
+        c = self.compare
+        c["deformer"] = d
+        c["topology"], c["frames"], c["settle"] = True, 0, SETTLE_FRAMES
+        if self.deformer is not None and self.deformer.handles:
+            d.adopt_pose(self.deformer)
+        d.set_sphere_transforms(self._sphere_matrices(len(d.spheres)))
+        if d.params != self.doc.params:
+            d.set_params(**{k: getattr(self.doc.params, k) for k in SOLVE_KEYS})
+        self.version += 1
+
+    def _solve_compare(self, moved):
+        """Solve the compared method every ``display.compare_every`` frames while it settles."""
+        c = self.compare
+        if c is None or c.get("deformer") is None or not self.doc.handles:
+            return
+        c["frames"] += 1
+        if c["settle"] <= 0 or (c["frames"] % self.display.compare_every and not c["topology"]):
+            return
+        c["settle"] -= self.display.compare_every
+        d = c["deformer"]
+        if c["topology"]:
+            d.set_handles(self._solver_handles())
+            c["topology"] = False
+        else:
+            d.set_handle_transforms([h.effective_transform() for h in self.doc.handles])
+        d.solve(self.iterations_per_frame)
+        self.compare_posed = d.display_vertices()
+        self.compare_version += 1
+
     # ------------------------------------------------------------------ the frame
     def _solver_handles(self):
         return [Handle(h.vertices, h.effective_transform()) for h in self.doc.handles]
@@ -624,10 +1068,11 @@ class EditorModel:
         """One frame of work: install finished precomputations, solve if anything moved.
         Returns True when the displayed positions changed."""
         self.poll()
-        self._before_solve_hook()
+        if self.playing:
+            self._advance_playback()
         d = self.deformer
-        if d is None or not self.doc.handles or self._settle <= 0:
-            self._after_solve_hook(False)
+        if d is None or not self.doc.handles or self._settle <= 0 or self._stroke is not None:
+            self._solve_compare(False)
             return False
         self._settle -= 1
         t = time.perf_counter()
@@ -647,14 +1092,8 @@ class EditorModel:
         self.stats["worst_step_ms"] = self.frame_times.worst()
         if self.display.show_distortion:
             self._update_distortion()
-        self._after_solve_hook(True)
+        self._solve_compare(True)
         return True
-
-    def _before_solve_hook(self):
-        """Playback moves the handles here."""
-
-    def _after_solve_hook(self, moved):
-        """The comparison is solved here."""
 
     def update_stats(self):
         """Energy and constraint error of the current pose (not every frame: they cost)."""
@@ -683,24 +1122,106 @@ class EditorModel:
             return None if self.V is None else self.V.copy()
         return self.deformer.vertices()
 
-    def save_posed(self, path, overwrite_input=False):
-        """Write the posed mesh (format by extension), atomically; never over the input mesh
-        unless asked."""
+    def _stem(self):
+        return Path(self.mesh_path).stem if self.mesh_path else "mesh"
+
+    def set_save_folder(self, folder):
+        """Where saves go (relative names are in it); never inside the installed package."""
+        self.save_folder = saving.check_save_folder(folder)
+        self._say(f"saves go to {self.save_folder}")
+
+    def _save(self, kind, path, write, confirmed=False):
+        """Write now, or, over an existing file, keep the save pending until confirmed.
+        Returns "saved" or "needs confirmation"."""
+        if Path(path).exists() and not confirmed:
+            self.pending_save = saving.PendingSave(kind, Path(path), write)
+            self._say(f"{path} exists: overwrite it? (confirm or cancel)")
+            return "needs confirmation"
+        write()
+        self.pending_save = None
+        self.save_log.append(saving.record(kind, path))
+        log.info("saved %s: %s", kind, path)
+        self._say(f"saved {kind} {path}")
+        return "saved"
+
+    def confirm_save(self):
+        """Overwrite the file of the pending save."""
+        pending = self.pending_save
+        if pending is None:
+            raise IRBFError("no save is waiting for confirmation")
+        return self._save(pending.kind, pending.path, pending.write, confirmed=True)
+
+    def cancel_save(self):
+        pending, self.pending_save = self.pending_save, None
+        self._say("save cancelled" if pending is not None else "nothing to cancel")
+
+    def save_posed(self, path=None, overwrite_input=False):
+        """Write the posed mesh (format by extension) in the save folder, atomically; never over
+        the input mesh unless asked; over another existing file only once confirmed."""
         self._require_mesh()
-        path = Path(path)
-        if self.mesh_path and path.resolve() == Path(self.mesh_path).resolve() and not overwrite_input:
-            raise IRBFError(f"{path}: is the input mesh; save under another name")
-        save_mesh(path, self.posed_vertices(), self.F)
-        self._say(f"saved {path}")
+        target = saving.save_target(path, self.save_folder, f"{self._stem()}-posed.obj")
+        if self.mesh_path and target.resolve() == Path(self.mesh_path).resolve() and not overwrite_input:
+            raise IRBFError(f"{target}: is the input mesh; save under another name")
+        U, F = self.posed_vertices(), self.F
+        return self._save("posed mesh", target, lambda: save_mesh(target, U, F))
+
+    def save_session(self, path=None):
+        self._require_mesh()
+        target = saving.save_target(path, self.save_folder, f"{self._stem()}-session.json")
+        doc, mesh, V, F = self.doc.copy(), self.mesh_path, self.V, self.F
+        return self._save("session", target, lambda: session.write_session(target, doc, mesh, V, F))
+
+    def export_pose(self, path=None):
+        """Write the handles as a POSE.json for ``irbf pose``."""
+        self._require_mesh()
+        if not self.doc.handles:
+            raise IRBFError("no handles to export")
+        target = saving.save_target(path, self.save_folder, f"{self._stem()}-pose.json")
+        handles = [Handle(h.vertices, h.effective_transform(), name=h.name) for h in self.doc.handles]
+        return self._save("pose", target, lambda: save_pose_json(target, handles))
+
+    def export_animation(self, path=None):
+        """Bake the keys at the timeline's fps (every frame solved warm-started until converged)
+        and write a .glb with morph targets, or a numbered sequence (``NAME_%04d.obj``)."""
+        self._require_mesh()
+        if self.deformer is None:
+            raise IRBFError("wait for the precomputation to finish")
+        anim = timeline.animation(self.doc)
+        target = saving.save_target(path, self.save_folder, f"{self._stem()}-animation.glb")
+        sequence = is_sequence_pattern(target)
+        if not sequence and target.suffix.lower() != ".glb":
+            raise IRBFError(f"{target}: export a .glb, or a numbered sequence such as NAME_%04d.obj")
+        exists = (frame_path(target, 0) if sequence else Path(target)).exists()
+        fps, V, F = self.doc.fps, self.V, self.F
+
+        def write():
+            times, frames = self._bake(anim, fps)
+            if sequence:
+                write_sequence(target, F, frames)
+            else:
+                write_glb(target, F, V, frames, times, name=self._stem())
+            self._say(f"exported {times.size} frames")
+
+        if exists:
+            self.pending_save = saving.PendingSave("animation", Path(target), write)
+            self._say(f"{target} exists: overwrite it? (confirm or cancel)")
+            return "needs confirmation"
+        return self._save("animation", target, write)
+
+    def _bake(self, anim, fps):
+        """Frames of ``anim`` from the deformer in use; the pose on screen is solved again after."""
+        d = self.deformer
+        d.set_handles([Handle(h.vertices, T) for h, T in zip(self.doc.handles, anim.transforms[0])])
+        d.reset_pose()
+        times, frames, _ = bake(d, anim, fps)
+        d.reset_pose()
+        self._handles_changed = True
+        self._settle = SETTLE_FRAMES
+        return times, frames
 
     def session_dict(self):
         self._require_mesh()
         return session.document_to_dict(self.doc, self.mesh_path, self.V, self.F)
-
-    def save_session(self, path):
-        self._require_mesh()
-        session.write_session(path, self.doc, self.mesh_path, self.V, self.F)
-        self._say(f"saved session {path}")
 
     def open_path(self, path):
         """Open what ``path`` holds: a session (.json with a version), else a mesh."""

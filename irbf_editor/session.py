@@ -89,6 +89,7 @@ def document_to_dict(doc, mesh_path, V, F):
         "symmetry": None if doc.symmetry is None else doc.symmetry.tolist(),
         "mirror_posing": bool(doc.mirror_posing),
         "density": density,
+        "fps": float(doc.fps),
         "next_uid": int(doc.next_uid),
     }
 
@@ -139,9 +140,15 @@ def document_from_dict(data, V, where):
         if int(dens.get("size", n)) != n or not np.all(np.isfinite(density)) or density.min() <= 0:
             raise IRBFError(f"{where}: density must be one positive value per vertex")
     used = max([h.uid for h in handles] + [h.uid for hs in poses.values() for h in hs] + [0])
+    try:
+        fps = float(data.get("fps", 30.0))
+    except (TypeError, ValueError):
+        fps = float("nan")
+    if not (np.isfinite(fps) and fps > 0):
+        raise IRBFError(f"{where}: fps must be a positive number")
     doc = Document(params=params, handles=handles, keys=keys, time=float(data.get("time", 0.0)),
                    poses=poses, symmetry=symmetry, mirror_posing=bool(data.get("mirror_posing", False)),
-                   density=density, next_uid=max(int(data.get("next_uid", 1)), used + 1),
+                   density=density, fps=fps, next_uid=max(int(data.get("next_uid", 1)), used + 1),
                    selected_handle=min(int(data.get("selected_handle", -1)), len(handles) - 1))
     return doc, list(data.get("sphere_scales", []))
 

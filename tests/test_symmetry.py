@@ -29,7 +29,9 @@ def test_a_reflection_is_its_own_inverse_and_mirrors_motions():
 def test_detects_the_planes_of_the_demo_shapes():
     V, F = tuning_fork(subdivisions=3)
     p, err = detect_symmetry(V, F)
-    assert np.allclose(p, [1, 0, 0, 0], atol=1e-6) and err < 1e-6
+    # a prism has two exact mirror planes: between the prongs, and halfway through its depth
+    assert (np.allclose(p, [1, 0, 0, 0], atol=1e-6) or np.allclose(p, [0, 1, 0, 0.125], atol=1e-6)) \
+        and err < 1e-6, p
     V, F = creature()
     p, err = detect_symmetry(V, F)
     assert abs(p[1]) > 0.9999 and abs(p[3]) < 0.01 and err < 0.002  # y = 0 up to the grid
