@@ -190,5 +190,7 @@ def mirror_map(V, p):
 
 
 def mirror_region(vertices, mapping):
-    """Vertex ids (sorted) of the mirror image of a region, through :func:`mirror_map`."""
-    return np.unique(np.asarray(mapping)[np.asarray(vertices, dtype=np.int64)])
+    """Vertex ids (sorted) of the mirror image of a region: the vertices whose mirror image
+    (:func:`mirror_map`) falls on the region. On a mesh whose triangulation is not symmetric
+    every vertex still decides for itself, so the image has about the region's size."""
+    return np.flatnonzero(np.isin(np.asarray(mapping), np.asarray(vertices, dtype=np.int64)))

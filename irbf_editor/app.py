@@ -48,16 +48,23 @@ class EditorView:
     def __init__(self, model: EditorModel):
         self.model = model
         self.expand_all = False       # open every panel section (tests, screenshots)
-        self.fields = {"open": "", "save": "", "session": "", "save_folder": ""}
+        self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "",
+                       "pose_name": "", "animation": "", "plane": (0.0, 1.0, 0.0, 0.0)}
         self._pending = {}            # slider values not yet applied (applied on release)
         self.drawn_version = -1
         self.drawn_mesh = None
+        self._colors_key = None
         self.gizmos = {}               # handle index -> (gizmo, last matrix)
         self._gizmo_layout = None
         self.dragging = None
+        self.painting = False
+        self.hover = None              # (structure, position, index) under the mouse (brushes)
         self.trackers = None
         self._spheres_key = None
+        self._compare_drawn = None     # (compare_version, layout) drawn
+        self.compare_offset = np.zeros(3)
         self.frame_count = 0
+        self._drawn_pose = -1
         self.centers_field = model.params.n_centers
         self.layout = window.layout(*window.FALLBACK_SIZE)
 
@@ -76,38 +83,56 @@ class EditorView:
             self.drawn_mesh = m.V
             self.trackers = None
             self._spheres_key = None  # remove_all_structures dropped the point clouds
+            self._compare_drawn = None
+            self._colors_key = None
             self.drawn_version = -1
+            self._drawn_pose = -1
             self.frame_shape(reset_orientation=True)
         d = m.deformer
         if d is not None and (self.trackers is None or self.trackers[0] is not d):
             sc, sr = d.sphere_geometry()
             self.trackers = (d, d.point_tracker(sc), d.point_tracker(d.center_positions()), sr)
             self.drawn_version = -1
-        redraw = self.drawn_version != m.version
-        if redraw or (pose_changed and m.display.show_distortion):
-            self._draw_colors()
-        if redraw and self.dragging is None:
+        if self.drawn_version != m.version:
+            key = self.colors_key()
+            if key != self._colors_key:
+                self._draw_colors()
+                self._colors_key = key
             self._sync_gizmos()
             self.drawn_version = m.version
+        elif pose_changed and m.display.show_distortion:
+            self._draw_colors()
         self._draw_spheres(pose_changed)
+        self._draw_compare()
+        self._draw_brush()
+
+    def colors_key(self):
+        """What the vertex colours depend on besides the pose."""
+        m = self.model
+        return (tuple((h.uid, h.anchor, h.vertices.size, int(h.vertices.sum())) for h in m.handles),
+                m.selected_handle, m.display.show_distortion, m.display.tool,
+                None if m.doc.density is None or m.display.tool != "density" else m.version)
 
     def _draw_colors(self):
         m = self.model
-        c = colors.vertex_colors(m.V.shape[0], m.handles, m.selected_handle,
-                                 m.distortion if m.display.show_distortion else None)
+        if m.display.tool == "density" and m.doc.density is not None:
+            c = colors.density_colors(m.doc.density)
+        else:
+            c = colors.vertex_colors(m.V.shape[0], m.handles, m.selected_handle,
+                                     m.distortion if m.display.show_distortion else None)
         self.mesh.add_color_quantity("handles", c, enabled=True)
 
     def _sync_gizmos(self):
-        """One gizmo per free handle. They are only recreated when the set of handles changes
-        (a live gizmo must outlive edits: ImGuizmo may be holding it), otherwise moved to where
-        the document says (after an undo, a session load)."""
+        """One gizmo per free handle. They are only recreated when the set of handles or the
+        gizmo mode changes (a live gizmo must outlive edits: ImGuizmo may be holding it),
+        otherwise moved to where the document says (after an undo, a mirrored move)."""
         import polyscope as ps
 
         m = self.model
         mode = m.display.gizmo_mode
         layout = (tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles)),
                   mode, m.display.gizmo_space)
-        if layout != self._gizmo_layout:
+        if layout != self._gizmo_layout and self.dragging is None:
             self._remove_gizmos()
             for k, h in enumerate(m.handles):
                 if h.anchor:
@@ -117,12 +142,15 @@ class EditorView:
                 g.set_allow_translation(mode == "translate")
                 g.set_allow_rotation(mode == "rotate")
                 g.set_allow_scaling(mode == "scale")
+                g.set_allow_nonuniform_scaling(mode == "scale")
                 g.set_interact_in_local_space(m.display.gizmo_space == "local")
                 g.set_enabled(True)
                 self.gizmos[k] = (g, h.gizmo_matrix())
             self._gizmo_layout = layout
             return
         for k, (g, last) in self.gizmos.items():
+            if k >= len(m.handles):
+                continue
             M = m.handles[k].gizmo_matrix()
             if k != self.dragging and not np.allclose(M, last, atol=1e-12):
                 g.set_transform(M)
@@ -172,8 +200,70 @@ class EditorView:
         elif ps.has_point_cloud("centers"):
             ps.remove_point_cloud("centers")
 
+    def _draw_compare(self):
+        """The pose under the compared method: beside the shape, or as a ghost over it."""
+        import polyscope as ps
+
+        m = self.model
+        P = m.compare_posed
+        if P is None or m.display.compare_method is None:
+            if ps.has_surface_mesh("compare"):
+                ps.remove_surface_mesh("compare")
+            self._compare_drawn = None
+            return
+        layout = m.display.compare_layout
+        state = (m.compare_version, layout, m.display.compare_method)
+        if state == self._compare_drawn:
+            return
+        offset = self.compare_offset if layout == "beside" else np.zeros(3)
+        if self._compare_drawn is None or self._compare_drawn[1:] != state[1:] \
+                or not ps.has_surface_mesh("compare"):
+            label = m.display.compare_method
+            mesh = ps.register_surface_mesh("compare", P + offset, m.F, smooth_shade=True,
+                                            color=(0.55, 0.7, 0.95))
+            mesh.set_transparency(0.4 if layout == "ghost" else 1.0)
+            log.info("showing the %s pose %s", label, layout)
+        else:
+            ps.get_surface_mesh("compare").update_vertex_positions(P + offset)
+        self._compare_drawn = state
+
+    def set_compare(self, method, layout=None):
+        """Show the pose under another distance method (None: stop); beside the shape the
+        copy sits one shape width to the camera's right."""
+        import polyscope as ps
+
+        m = self.model
+        changes = {"compare_method": method}
+        if layout is not None:
+            changes["compare_layout"] = layout
+        m.set_display(**changes)
+        if method is not None:
+            right = np.asarray(ps.get_view_camera_parameters().get_right_dir(), dtype=np.float64)
+            P = m.posed if m.posed is not None else m.V
+            width = float(np.ptp(P @ right))
+            self.compare_offset = right * width * 1.2
+            self.frame_shape()
+
+    def _draw_brush(self):
+        """The brush: a translucent sphere of its radius where it would paint."""
+        import polyscope as ps
+
+        m = self.model
+        show = m.display.tool in ("brush", "density") and self.hover is not None \
+            and self.hover[0] == "shape"
+        if not show:
+            if ps.has_point_cloud("brush"):
+                ps.remove_point_cloud("brush")
+            return
+        r = m.display.brush_radius * m.diagonal()
+        color = (0.2, 0.8, 0.35) if m.display.tool == "density" else (1.0, 0.85, 0.1)
+        pc = ps.register_point_cloud("brush", self.hover[1][None, :], radius=r, color=color,
+                                     transparency=0.3)
+        pc.set_radius(r, relative=False)
+
     def frame_shape(self, reset_orientation=False):
-        """Frame the (posed) shape in the part of the window the panels leave."""
+        """Frame the (posed) shape, and the compared copy beside it, in the part of the window
+        the panels leave."""
         import polyscope as ps
 
         m = self.model
@@ -182,6 +272,11 @@ class EditorView:
         if reset_orientation:
             ps.reset_camera_to_home_view()
         P = m.posed if m.posed is not None else m.V
+        if m.compare_posed is not None and m.display.compare_layout == "beside" \
+                and m.display.compare_method is not None:
+            P = np.vstack([P, m.compare_posed + self.compare_offset])
+        elif m.display.compare_method is not None and m.display.compare_layout == "beside":
+            P = np.vstack([P, P + self.compare_offset])
         lo, hi = P.min(axis=0), P.max(axis=0)
         cam = ps.get_view_camera_parameters()
         W, H = self.layout.width, self.layout.height
@@ -208,25 +303,37 @@ class EditorView:
             self.model.report_error(f"panel: {type(exc).__name__}: {exc}")
 
     def _frame(self):
+        import polyscope as ps
         import polyscope.imgui as psim
 
         m = self.model
         self.frame_count += 1
+        if self.frame_count % 50 == 0:
+            log.debug("frame %d", self.frame_count)
         io = psim.GetIO()
         self.layout = window.layout(io.DisplaySize[0], io.DisplaySize[1])
         self._read_gizmos()
-        self._mouse()
+        if m.display.tool in ("brush", "density"):
+            self._brush_mouse()
+        else:
+            self.hover = None
+            self._click_mouse()
         self._keys()
-        pose_changed = m.step()
+        m.step()
+        pose_changed = self._drawn_pose != m.pose_version and m.posed is not None \
+            and self.drawn_mesh is m.V
         if pose_changed:
             self.mesh.update_vertex_positions(m.posed)
+            self._drawn_pose = m.pose_version
             if self.frame_count % 10 == 0:
                 m.update_stats()
-        if self.dragging is None:
+        if self.dragging is None and not self.painting:
             m.autosave()
         self._sync_scene(pose_changed)
         if self.dragging is not None and not psim.IsMouseDown(0):
             self.end_drag()
+        if self.dragging is None and not self.painting and m.display.tool == "select":
+            ps.set_do_default_mouse_interaction(True)
 
     def _read_gizmos(self):
         m = self.model
@@ -258,6 +365,18 @@ class EditorView:
         log.info("drag ended: constraint error %.4f%% of diagonal",
                  100 * self.model.stats["constraint_error"])
 
+    def over_panels(self):
+        """Whether the mouse is over the panels or an open popup (the combo lists). The fixed
+        layout says where the panels are: ImGui's WantCaptureMouse can lag behind the queued
+        events when frames are slow, and a click on the shape would be lost."""
+        import polyscope.imgui as psim
+
+        x, y = psim.GetMousePos()
+        for rx, ry, rw, rh in (self.layout.panel, self.layout.timeline):
+            if rx <= x <= rx + rw and ry <= y <= ry + rh:
+                return True
+        return psim.IsPopupOpen("", psim.ImGuiPopupFlags_AnyPopupId | psim.ImGuiPopupFlags_AnyPopupLevel)
+
     def _pick(self):
         """(structure name, world position, local index) under the mouse, or None."""
         import polyscope as ps
@@ -269,15 +388,18 @@ class EditorView:
             return None
         return pick.structure_name, np.asarray(pick.position, dtype=np.float64), int(pick.local_index)
 
-    def _mouse(self):
+    def _click_mouse(self):
+        """Clicks with a modifier: Shift adds a handle, Alt selects one, Ctrl a sphere. The
+        click is ImGui's queued event of this frame, so a quick tap is not lost."""
         import polyscope.imgui as psim
 
         io = psim.GetIO()
-        if io.WantCaptureMouse or not psim.IsMouseClicked(0):
+        if not psim.IsMouseClicked(0) or self.over_panels():
             return
         if not (io.KeyShift or io.KeyAlt or io.KeyCtrl):
             return
         hit = self._pick()
+        log.debug("click at %s: %s", psim.GetMousePos(), None if hit is None else hit[0])
         if hit is None:
             return
         name, position, index = hit
@@ -288,10 +410,34 @@ class EditorView:
         elif io.KeyCtrl and name == "spheres":
             self.model.select_sphere(index)
 
-    def add_handle_at(self, position):
-        """Shift+click: a handle at a picked point (in the posed shape) of the region radius."""
+    def _brush_mouse(self):
+        """Brush tools: a left drag on the shape paints (Ctrl erases), the wheel over the shape
+        sizes the brush; off the shape the mouse moves the camera as usual."""
+        import polyscope as ps
+        import polyscope.imgui as psim
+
         m = self.model
-        return m.add_handle(m.V[self._nearest_vertex(position)], 0.05 * m.diagonal())
+        io = psim.GetIO()
+        self.hover = None if self.over_panels() else self._pick()
+        over = self.hover is not None and self.hover[0] == "shape"
+        if over and io.MouseWheel != 0:
+            r = float(np.clip(m.display.brush_radius * 1.15 ** io.MouseWheel, 0.002, 0.5))
+            m.set_display(brush_radius=r)
+        if not self.painting and over and psim.IsMouseClicked(0):
+            m.begin_stroke()
+            self.painting = True
+        if self.painting:
+            if over:
+                m.paint(self.hover[1], erase=io.KeyCtrl)
+            if not psim.IsMouseDown(0):
+                self.painting = False
+                m.end_stroke()
+        # the camera listens where the brush does not
+        ps.set_do_default_mouse_interaction(not (over or self.painting))
+
+    def add_handle_at(self, position):
+        """Shift+click: a handle of the geodesic disc around a picked point (posed shape)."""
+        return self.model.add_handle_at(position)
 
     def select_handle_at(self, position):
         m = self.model
@@ -318,13 +464,15 @@ class EditorView:
         for b in KEY_BINDINGS:
             if chord_matches(b, io.KeyCtrl, io.KeyShift, io.KeyAlt) and \
                     psim.IsKeyPressed(getattr(psim, f"ImGuiKey_{b.key}"), False):
-                self.run_action(b.action)
+                panels.try_command(self.model, self.run_action, b.action)
                 return
 
     def run_action(self, action):
-        """What a key binding does: the model command behind it."""
+        """What a key binding does: the model command behind it. Returns False when the
+        action does not apply (no handle selected)."""
         m = self.model
         k = m.selected_handle
+        brush_step = {"brush_smaller": 1 / 1.25, "brush_larger": 1.25}
         simple = {
             "undo": m.undo, "redo": m.redo,
             "reset_pose": m.reset_pose,
@@ -334,16 +482,51 @@ class EditorView:
             "gizmo_translate": lambda: m.set_display(gizmo_mode="translate"),
             "gizmo_rotate": lambda: m.set_display(gizmo_mode="rotate"),
             "gizmo_scale": lambda: m.set_display(gizmo_mode="scale"),
+            "brush_tool": lambda: m.set_display(tool="select" if m.display.tool == "brush" else "brush"),
+            "play": m.toggle_play,
+            "add_key": m.add_key,
+            "delete_key": m.delete_key,
+            "previous_frame": lambda: m.step_frame(-1),
+            "next_frame": lambda: m.step_frame(+1),
+            "previous_key": lambda: m.jump_key(-1),
+            "next_key": lambda: m.jump_key(+1),
+            "cancel": self.cancel,
+            "select_part": self.select_part_under_cursor,
         }
+        per_handle = {"toggle_anchor": lambda: m.set_anchor(k, not m.handles[k].anchor),
+                      "delete_handle": lambda: m.delete_handle(k),
+                      "mirror_handle": lambda: m.mirror_handle(k),
+                      "grow_region": lambda: m.grow_handle(k),
+                      "shrink_region": lambda: m.shrink_handle(k)}
         if action in simple:
             simple[action]()
-        elif action == "toggle_anchor" and k >= 0:
-            m.set_anchor(k, not m.handles[k].anchor)
-        elif action == "delete_handle" and k >= 0:
-            m.delete_handle(k)
+        elif action in brush_step:
+            m.set_display(brush_radius=float(np.clip(m.display.brush_radius * brush_step[action], 0.002, 0.5)))
+        elif action in per_handle:
+            if k < 0:
+                m.note("select a handle first (Alt+click, or the list)")
+                return False
+            per_handle[action]()
         else:
             return False
         return True
+
+    def cancel(self):
+        m = self.model
+        if m.pending_save is not None:
+            m.cancel_save()
+        elif m.display.tool != "select":
+            m.set_display(tool="select")
+        elif m.playing:
+            m.stop()
+
+    def select_part_under_cursor(self):
+        """L: a handle of the whole part under the mouse."""
+        hit = self._pick()
+        if hit is None or hit[0] != "shape":
+            self.model.note("point at the shape and press L to take the part under the cursor")
+            return
+        self.model.add_part_handle(hit[1])
 
     def files_dropped(self, paths):
         if paths:
@@ -357,7 +540,8 @@ def setup_logging():
         handlers.append(logging.FileHandler(cache_dir() / "editor.log"))
     except OSError:
         pass
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    level = logging.DEBUG if os.environ.get("IRBF_EDITOR_DEBUG") else logging.INFO
+    logging.basicConfig(level=level, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         handlers=handlers)
 
 
@@ -375,6 +559,8 @@ def build(argv=None, backend=None):
     ap.add_argument("--no-cache", action="store_true")
     ap.add_argument("--no-warm", action="store_true",
                     help="do not precompute the other distance methods in the background")
+    ap.add_argument("--max-fps", type=int, default=None,
+                    help="cap the frame rate (saves power on a laptop)")
     args = ap.parse_args(argv)
     from irbf_core import IRBFParams
 
@@ -396,6 +582,8 @@ def build(argv=None, backend=None):
             ps.set_allow_headless_backends(True)
             ps.init(backend)
     ps.set_program_name("irbf-editor")
+    if args.max_fps:
+        ps.set_max_fps(int(args.max_fps))
     ps.set_build_default_gui_panels(False)
     ps.set_ground_plane_mode("shadow_only")
     view = EditorView(model)

@@ -80,6 +80,7 @@ class EditorModel:
         self._deformers = {}        # key -> Deformer kept in memory (instant switches)
         self.selected_sphere = -1
         self.posed = None           # (n, 3) float32 displayed positions
+        self.pose_version = 0       # bumps whenever ``posed`` changes
         self.distortion = None      # (n,) per-vertex edge stretch when shown
         self._stretch = None        # VertexStretch of the mesh
         self.status = ""
@@ -157,9 +158,10 @@ class EditorModel:
         self.version += 1
 
     def _say(self, text):
-        """Every command ends by saying what it did (the panel's status line)."""
+        """Every command ends by saying what it did (the panel's status line, and the log)."""
         self.status = text
         self.error = ""
+        log.info("%s", text)
 
     def note(self, text):
         """Put a hint on the status line."""
@@ -168,6 +170,7 @@ class EditorModel:
     def report_error(self, text):
         """Show an error in the panel (a refused command, an exception inside a frame)."""
         self.error = str(text).splitlines()[0] if str(text) else "error"
+        log.warning("%s", self.error)
 
     def dismiss_error(self):
         self.error = ""
@@ -193,6 +196,7 @@ class EditorModel:
         self.V, self.F = V, F
         self.selected_sphere = -1
         self.posed = V.astype(np.float32)
+        self.pose_version += 1
         self.distortion = None
         self._stretch = None
         self.precomputer.cancel()
@@ -287,7 +291,6 @@ class EditorModel:
         self.version += 1
         self._say(f"ready: {DISTANCE_LABELS.get(d.params.distance, d.params.distance)} distance, "
                   f"{d.m} centres, {nb} spheres" + (" (from cache)" if d.cache_hit else ""))
-        log.info(self.status)
         if self.compare is not None and self.compare["method"] == d.params.distance and old is not None:
             # Switched to the method shown beside: show the one left instead.
             self.display = self.display.changed(compare_method=old.params.distance)
@@ -413,7 +416,6 @@ class EditorModel:
         self.doc.handles.append(h)
         self.doc.selected_handle = len(self.doc.handles) - 1
         self._changed()
-        log.info("added %s: %d vertices%s", h.name, h.vertices.size, " (anchor)" if h.anchor else "")
         self._say(f"added {h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else ""))
         return self.doc.selected_handle
 
@@ -546,6 +548,7 @@ class EditorModel:
         if self.deformer is not None:
             self.deformer.reset_pose()
         self.posed = None if self.V is None else self.V.astype(np.float32)
+        self.pose_version += 1
         self._changed(topology=False)
         self._say("pose reset")
 
@@ -651,7 +654,11 @@ class EditorModel:
             self._update_distortion()
         if new.compare_method != old.compare_method:
             self._start_compare(new.compare_method)
-        self._say(", ".join(f"{k.replace('_', ' ')} = {v}" for k, v in changes.items()))
+        def said(value):
+            return {True: "on", False: "off", None: "none"}.get(value, value) \
+                if isinstance(value, (bool, type(None))) else value
+
+        self._say(", ".join(f"{k.replace('_', ' ')}: {said(v)}" for k, v in changes.items()))
 
     def _update_distortion(self):
         if self.V is None or self.posed is None:
@@ -1084,6 +1091,7 @@ class EditorModel:
         d.solve(self.iterations_per_frame)
         t1 = time.perf_counter()
         self.posed = d.display_vertices()
+        self.pose_version += 1
         t2 = time.perf_counter()
         self.stats["solve_ms"] = 1e3 * (t1 - t)
         self.stats["eval_ms"] = 1e3 * (t2 - t1)
@@ -1122,7 +1130,8 @@ class EditorModel:
             return None if self.V is None else self.V.copy()
         return self.deformer.vertices()
 
-    def _stem(self):
+    def stem(self):
+        """The mesh file's name without its extension (default save names start with it)."""
         return Path(self.mesh_path).stem if self.mesh_path else "mesh"
 
     def set_save_folder(self, folder):
@@ -1159,7 +1168,7 @@ class EditorModel:
         """Write the posed mesh (format by extension) in the save folder, atomically; never over
         the input mesh unless asked; over another existing file only once confirmed."""
         self._require_mesh()
-        target = saving.save_target(path, self.save_folder, f"{self._stem()}-posed.obj")
+        target = saving.save_target(path, self.save_folder, f"{self.stem()}-posed.obj")
         if self.mesh_path and target.resolve() == Path(self.mesh_path).resolve() and not overwrite_input:
             raise IRBFError(f"{target}: is the input mesh; save under another name")
         U, F = self.posed_vertices(), self.F
@@ -1167,7 +1176,7 @@ class EditorModel:
 
     def save_session(self, path=None):
         self._require_mesh()
-        target = saving.save_target(path, self.save_folder, f"{self._stem()}-session.json")
+        target = saving.save_target(path, self.save_folder, f"{self.stem()}-session.json")
         doc, mesh, V, F = self.doc.copy(), self.mesh_path, self.V, self.F
         return self._save("session", target, lambda: session.write_session(target, doc, mesh, V, F))
 
@@ -1176,7 +1185,7 @@ class EditorModel:
         self._require_mesh()
         if not self.doc.handles:
             raise IRBFError("no handles to export")
-        target = saving.save_target(path, self.save_folder, f"{self._stem()}-pose.json")
+        target = saving.save_target(path, self.save_folder, f"{self.stem()}-pose.json")
         handles = [Handle(h.vertices, h.effective_transform(), name=h.name) for h in self.doc.handles]
         return self._save("pose", target, lambda: save_pose_json(target, handles))
 
@@ -1187,7 +1196,7 @@ class EditorModel:
         if self.deformer is None:
             raise IRBFError("wait for the precomputation to finish")
         anim = timeline.animation(self.doc)
-        target = saving.save_target(path, self.save_folder, f"{self._stem()}-animation.glb")
+        target = saving.save_target(path, self.save_folder, f"{self.stem()}-animation.glb")
         sequence = is_sequence_pattern(target)
         if not sequence and target.suffix.lower() != ".glb":
             raise IRBFError(f"{target}: export a .glb, or a numbered sequence such as NAME_%04d.obj")
@@ -1199,7 +1208,7 @@ class EditorModel:
             if sequence:
                 write_sequence(target, F, frames)
             else:
-                write_glb(target, F, V, frames, times, name=self._stem())
+                write_glb(target, F, V, frames, times, name=self.stem())
             self._say(f"exported {times.size} frames")
 
         if exists:

@@ -1,22 +1,25 @@
 """The ImGui panels of the view: every button, field and slider calls a model command.
 
-The main panel sits on the left at a fixed place (:func:`irbf_editor.window.layout`) with its
-height limited to the window, so it scrolls instead of running off the screen; text wraps at
-its edge. Windows and popups are opaque.
+The main panel sits on the left at a fixed place and the timeline along the bottom
+(:func:`irbf_editor.window.layout`); the panel's height is limited to the window, so it scrolls
+instead of running off the screen, and text wraps at its edge. Windows and popups are opaque.
 """
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
 from irbf_core import DISTANCE_LABELS, DISTANCE_METHODS, IRBFError, SAMPLING_METHODS
 
-from . import colors
+from . import colors, timeline
 from .keys import help_lines
 
 ERROR_COLOR = (1.0, 0.35, 0.3, 1.0)
 NOTE_COLOR = (1.0, 0.8, 0.3, 1.0)
-WINDOW_BG = (0.09, 0.09, 0.11, 0.96)
+WINDOW_BG = (0.09, 0.09, 0.11, 0.97)
 POPUP_BG = (0.13, 0.13, 0.16, 1.0)
+KEY_COLOR = (1.0, 0.75, 0.2)
 
 
 def try_command(model, fn, *args, **kwargs):
@@ -28,6 +31,16 @@ def try_command(model, fn, *args, **kwargs):
         return None
 
 
+def _fixed_window(psim, title, rect):
+    """A window at a fixed place, no title bar (nothing to close or drag away)."""
+    x, y, w, h = rect
+    psim.SetNextWindowPos((float(x), float(y)), psim.ImGuiCond_Always)
+    psim.SetNextWindowSize((float(w), float(h)), psim.ImGuiCond_Always)
+    flags = psim.ImGuiWindowFlags_NoMove | psim.ImGuiWindowFlags_NoResize | \
+        psim.ImGuiWindowFlags_NoCollapse | psim.ImGuiWindowFlags_NoTitleBar
+    psim.Begin(title, True, flags)
+
+
 def draw(view):
     """All panels of one frame."""
     import polyscope.imgui as psim
@@ -35,14 +48,14 @@ def draw(view):
     psim.PushStyleColor(psim.ImGuiCol_WindowBg, WINDOW_BG)
     psim.PushStyleColor(psim.ImGuiCol_PopupBg, POPUP_BG)
     try:
-        x, y, w, h = view.layout.panel
-        psim.SetNextWindowPos((float(x), float(y)), psim.ImGuiCond_Always)
-        psim.SetNextWindowSize((float(w), float(h)), psim.ImGuiCond_Always)
-        flags = psim.ImGuiWindowFlags_NoMove | psim.ImGuiWindowFlags_NoResize | \
-            psim.ImGuiWindowFlags_NoCollapse
-        psim.Begin("irbf-editor", True, flags)
+        _fixed_window(psim, "irbf-editor", view.layout.panel)
         try:
             main_panel(view)
+        finally:
+            psim.End()
+        _fixed_window(psim, "Timeline", view.layout.timeline)
+        try:
+            timeline_panel(view)
         finally:
             psim.End()
     finally:
@@ -66,14 +79,26 @@ def section(view, title, default_open=True):
 def main_panel(view):
     import polyscope.imgui as psim
 
-    psim.PushItemWidth(-130)
+    psim.PushItemWidth(-110)
+    psim.TextColored((0.55, 0.85, 0.7, 1.0), "irbf-editor")
+    if view.model.mesh_path:
+        psim.SameLine()
+        psim.TextDisabled(Path(view.model.mesh_path).name)
     status_lines(view)
     if section(view, "File"):
         file_section(view)
-    if section(view, "Interior distance"):
-        distance_section(view)
     if section(view, "Handles"):
         handles_section(view)
+    if view.model.selected_handle >= 0 and section(view, "Transform of the selected handle"):
+        transform_section(view)
+    if section(view, "Symmetry", False):
+        symmetry_section(view)
+    if section(view, "Pose library", False):
+        poses_section(view)
+    if section(view, "Interior distance"):
+        distance_section(view)
+    if section(view, "Centre density", False):
+        density_section(view)
     if section(view, "Parameters", False):
         parameters_section(view)
     if section(view, "Spheres: local shape and volume", False):
@@ -99,7 +124,16 @@ def status_lines(view):
         psim.PopStyleColor(1)
         if psim.Button("dismiss"):
             m.dismiss_error()
-    if m.status:
+    if m.pending_save is not None:
+        psim.PushStyleColor(psim.ImGuiCol_Text, NOTE_COLOR)
+        psim.TextWrapped(f"{m.pending_save.path.name} exists in {m.pending_save.path.parent}.")
+        psim.PopStyleColor(1)
+        if psim.Button("Overwrite"):
+            try_command(m, m.confirm_save)
+        psim.SameLine()
+        if psim.Button("Cancel (Esc)"):
+            m.cancel_save()
+    elif m.status:
         psim.TextWrapped(m.status)
     if m.restore_offer is not None:
         psim.PushStyleColor(psim.ImGuiCol_Text, NOTE_COLOR)
@@ -131,15 +165,176 @@ def file_section(view):
     path_field(view, "open", "mesh or session to open")
     if psim.Button("Open"):
         try_command(m, m.open_path, view.fields["open"])
-    path_field(view, "save", "posed mesh file name")
+    psim.TextWrapped(f"Saves go to: {m.save_folder}")
+    path_field(view, "save_folder", "another save folder")
+    if psim.Button("Use this folder"):
+        try_command(m, m.set_save_folder, view.fields["save_folder"])
+    stem = m.stem() if m.V is not None else "mesh"
+    path_field(view, "save", f"{stem}-posed.obj")
     if psim.Button("Save posed (Ctrl+S)"):
         try_command(m, m.save_posed, view.fields["save"] or None)
-    path_field(view, "session", "session file name")
-    if psim.Button("Save session"):
+    path_field(view, "session", f"{stem}-session.json")
+    if psim.Button("Save session (Ctrl+Shift+S)"):
         try_command(m, m.save_session, view.fields["session"] or None)
     psim.SameLine()
     if psim.Button("Load session"):
-        try_command(m, m.load_session, view.fields["session"])
+        try_command(m, m.load_session, view.fields["session"] or f"{stem}-session.json")
+    if m.save_log:
+        psim.TextUnformatted("Saved:")
+        for entry in m.save_log[-6:]:
+            psim.TextWrapped(f"  {entry.when} {entry.kind}: {entry.path.name}")
+
+
+def handles_section(view):
+    import polyscope.imgui as psim
+
+    m = view.model
+    d = m.display
+    for k, h in enumerate(m.handles):
+        label = f"{h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else "") \
+            + (" (mirrored)" if h.mirror is not None else "")
+        if psim.Selectable(f"{label}##{h.uid}", k == m.selected_handle):
+            try_command(m, m.select_handle, k)
+    k = m.selected_handle
+    if k >= 0:
+        h = m.handles[k]
+        if psim.Button("Delete (X)"):
+            try_command(m, m.delete_handle, k)
+        psim.SameLine()
+        if psim.Button("Free (P)" if h.anchor else "Anchor (P)"):
+            try_command(m, m.set_anchor, k, not h.anchor)
+        psim.SameLine()
+        if psim.Button("Mirror (M)"):
+            try_command(m, m.mirror_handle, k)
+        if psim.Button("Grow (Ctrl+=)"):
+            try_command(m, m.grow_handle, k)
+        psim.SameLine()
+        if psim.Button("Shrink (Ctrl+-)"):
+            try_command(m, m.shrink_handle, k)
+    if psim.Button("Undo"):
+        m.undo()
+    psim.SameLine()
+    if psim.Button("Redo"):
+        m.redo()
+    psim.SameLine()
+    if psim.Button("Reset pose (Alt+R)"):
+        m.reset_pose()
+    psim.TextUnformatted("gizmo:")
+    for mode, key in (("translate", "W"), ("rotate", "E"), ("scale", "R")):
+        psim.SameLine()
+        if psim.RadioButton(f"{mode} ({key})", d.gizmo_mode == mode):
+            m.set_display(gizmo_mode=mode)
+    psim.TextUnformatted("axes:")
+    for space in ("world", "local"):
+        psim.SameLine()
+        if psim.RadioButton(space, d.gizmo_space == space):
+            m.set_display(gizmo_space=space)
+    psim.TextUnformatted("mouse:")
+    for tool, label in (("select", "select"), ("brush", "brush (B)")):
+        psim.SameLine()
+        if psim.RadioButton(label, d.tool == tool):
+            m.set_display(tool=tool)
+    radius = d.region_radius if d.region_radius is not None else 0.0
+    changed, radius = psim.SliderFloat("click radius", radius, 0.0, 0.2,
+                                       "default" if d.region_radius is None else "%.3f diag")
+    if changed:
+        try_command(m, m.set_display, region_radius=None if radius <= 1e-4 else float(radius))
+    changed, r = psim.SliderFloat("brush radius", d.brush_radius, 0.005, 0.3, "%.3f diag")
+    if changed:
+        try_command(m, m.set_display, brush_radius=float(r))
+    psim.TextWrapped("Shift+click: a round patch; L over a limb: the whole limb; brush: paint "
+                     "(Ctrl erases, wheel sizes).")
+    legend(colors.HANDLE_LEGEND)
+
+
+def legend(entries):
+    """Coloured squares with their meaning, two per line."""
+    import polyscope.imgui as psim
+
+    for j, (label, rgb) in enumerate(entries):
+        if j % 2 == 1:
+            psim.SameLine(160)
+        psim.ColorButton(f"##legend{label}", (*map(float, rgb), 1.0),
+                         psim.ImGuiColorEditFlags_NoTooltip, (12, 12))
+        psim.SameLine()
+        psim.TextUnformatted(label)
+
+
+def transform_section(view):
+    """Typed or dragged translation, rotation (degrees) and scale of the selected handle."""
+    import polyscope.imgui as psim
+
+    m = view.model
+    k = m.selected_handle
+    h = m.handles[k]
+    if h.anchor:
+        psim.TextWrapped("An anchor holds its vertices where they are (P frees it).")
+        return
+    t, r, s = m.handle_fields(k)
+    space = m.display.gizmo_space
+    io = psim.GetIO()
+    for kind, values, speed in (("translate", t, 0.002 * m.diagonal()), ("rotate", r, 0.5),
+                                ("scale", s, 0.005)):
+        changed, new = psim.DragFloat3(f"{kind}##field", tuple(float(v) for v in values), speed)
+        if psim.IsItemActivated():
+            m.begin_drag()
+        if changed:
+            new = np.asarray(new, dtype=np.float64)
+            typed = io.WantTextInput
+            if space == "local" and not typed and kind != "scale":
+                try_command(m, m.nudge_handle, k, kind, new - values, "local", record=False)
+            else:
+                fields = {"translate": t, "rotate": r, "scale": s}
+                fields[kind] = new
+                try_command(m, m.set_handle_fields, k, fields["translate"], fields["rotate"],
+                            fields["scale"], record=False)
+    psim.TextWrapped(f"Drag a value ({space} axes), or Ctrl+click it to type. Rotation: degrees "
+                     "about x, y, z in turn; scale: along the handle's axes.")
+
+
+def symmetry_section(view):
+    import polyscope.imgui as psim
+
+    m = view.model
+    doc = m.doc
+    if psim.Button("Detect the mirror plane"):
+        try_command(m, m.detect_symmetry)
+    if doc.symmetry is not None:
+        n, d = doc.symmetry[:3], doc.symmetry[3]
+        psim.TextWrapped(f"plane: n = ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}), d = {d:.4f}")
+    changed, plane = psim.InputFloat4("n, d", tuple(view.fields["plane"]))
+    if changed:
+        view.fields["plane"] = tuple(plane)
+    if psim.Button("Use this plane"):
+        p = view.fields["plane"]
+        try_command(m, m.set_symmetry_plane, p[:3], p[3])
+    changed, on = psim.Checkbox("mirror posing", doc.mirror_posing)
+    if changed:
+        try_command(m, m.set_mirror_posing, on)
+    psim.TextWrapped("Mirror (M) adds the mirror image of the selected handle; with mirror "
+                     "posing on, moving one moves the other by the reflected motion.")
+
+
+def poses_section(view):
+    import polyscope.imgui as psim
+
+    m = view.model
+    path_field(view, "pose_name", "name of the current pose")
+    if psim.Button("Store the pose"):
+        try_command(m, m.store_pose, view.fields["pose_name"])
+        if not m.error:
+            view.fields["pose_name"] = ""
+    for name in list(m.doc.poses):
+        if psim.Button(f"Apply##{name}"):
+            try_command(m, m.apply_pose, name)
+        psim.SameLine()
+        if psim.Button(f"Delete##{name}"):
+            try_command(m, m.delete_pose, name)
+        psim.SameLine()
+        psim.TextUnformatted(name)
+    path_field(view, "pose", f"{m.stem() if m.V is not None else 'mesh'}-pose.json")
+    if psim.Button("Export POSE.json (irbf pose)"):
+        try_command(m, m.export_pose, view.fields["pose"] or None)
 
 
 def distance_section(view):
@@ -155,47 +350,40 @@ def distance_section(view):
     changed, pick = psim.Combo("distance", current, labels)
     if changed and pick != current:
         try_command(m, m.set_distance, names[pick])
+    others = ["none"] + [n for n in names if n != m.params.distance]
+    shown = m.display.compare_method if m.display.compare_method in others else "none"
+    changed, pick = psim.Combo("compare with", others.index(shown),
+                               [DISTANCE_LABELS.get(n, n) for n in others])
+    if changed:
+        try_command(m, view.set_compare, None if pick == 0 else others[pick])
+    if m.display.compare_method is not None:
+        for j, layout in enumerate(("beside", "ghost")):
+            if j:
+                psim.SameLine()
+            if psim.RadioButton(layout, m.display.compare_layout == layout):
+                try_command(m, view.set_compare, m.display.compare_method, layout)
     psim.TextWrapped("Ready methods switch at once and keep the pose; the others are "
                      "precomputed in the background.")
 
 
-def handles_section(view):
+def density_section(view):
     import polyscope.imgui as psim
 
     m = view.model
-    for k, h in enumerate(m.handles):
-        label = f"{h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else "")
-        if psim.Selectable(f"{label}##{h.uid}", k == m.selected_handle):
-            try_command(m, m.select_handle, k)
-    k = m.selected_handle
-    if k >= 0:
-        if psim.Button("Delete"):
-            try_command(m, m.delete_handle, k)
-        psim.SameLine()
-        if psim.Button("Make free" if m.handles[k].anchor else "Make anchor (P)"):
-            try_command(m, m.set_anchor, k, not m.handles[k].anchor)
-    if psim.Button("Undo"):
-        m.undo()
+    d = m.display
+    changed, on = psim.Checkbox("density brush", d.tool == "density")
+    if changed:
+        m.set_display(tool="density" if on else "select")
+    changed, value = psim.SliderFloat("painted density", d.density_value, 1.0, 16.0, "%.1fx")
+    if changed:
+        try_command(m, m.set_display, density_value=float(value))
+    if psim.Button("Recompute with painted density"):
+        try_command(m, m.use_painted_density)
     psim.SameLine()
-    if psim.Button("Redo"):
-        m.redo()
-    psim.SameLine()
-    if psim.Button("Reset pose (Alt+R)"):
-        m.reset_pose()
-    legend(colors.HANDLE_LEGEND)
-
-
-def legend(entries):
-    """Coloured squares with their meaning."""
-    import polyscope.imgui as psim
-
-    for j, (label, rgb) in enumerate(entries):
-        psim.ColorButton(f"##legend{label}", (*map(float, rgb), 1.0),
-                         psim.ImGuiColorEditFlags_NoTooltip, (12, 12))
-        psim.SameLine()
-        psim.TextUnformatted(label)
-        if j % 2 == 0 and j + 1 < len(entries):
-            psim.SameLine()
+    if psim.Button("Clear"):
+        try_command(m, m.clear_density)
+    psim.TextWrapped("Paint where the shape needs more IRBF centres (green); adaptive "
+                     "sampling then follows it.")
 
 
 def parameters_section(view):
@@ -217,7 +405,7 @@ def parameters_section(view):
     param_slider(view, "h", "h", float, 0.02, 0.5)
     param_slider(view, "rim weight", "rim_weight", float, 0.0, 1.0)
     param_slider(view, "log10 lambda", "lam", float, -12.0, -3.0, log=True)
-    param_slider(view, "log10 constr. weight", "constraint_weight", float, 1.0, 7.0, log=True)
+    param_slider(view, "log10 constr. w.", "constraint_weight", float, 1.0, 7.0, log=True)
     changed, value = psim.SliderInt("iterations/frame", m.iterations_per_frame, 1, 50)
     if changed:
         try_command(m, m.set_iterations_per_frame, int(value))
@@ -278,9 +466,15 @@ def display_section(view):
         m.set_display(show_distortion=value)
     if m.display.show_distortion and m.distortion is not None:
         lo, hi = colors.heat_range(m.distortion)
-        color_bar(lo, hi, "edge stretch")
+        color_bar(lo, hi, "largest edge stretch at each vertex")
     if psim.Button("Frame the shape (F)"):
         view.frame_shape()
+
+
+def rgba_u32(rgb, alpha=1.0):
+    """ImGui's packed colour (IM_COL32: alpha, blue, green, red from the high byte)."""
+    r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb)
+    return (int(round(255 * alpha)) << 24) | (b << 16) | (g << 8) | r
 
 
 def color_bar(lo, hi, title):
@@ -306,21 +500,72 @@ def color_bar(lo, hi, title):
     psim.TextUnformatted(f"{hi:.3f}")
 
 
-def rgba_u32(rgb, alpha=1.0):
-    """ImGui's packed colour (IM_COL32: alpha, blue, green, red from the high byte)."""
-    r, g, b = (int(round(255 * float(np.clip(c, 0, 1)))) for c in rgb)
-    return (int(round(255 * alpha)) << 24) | (b << 16) | (g << 8) | r
-
-
 def stats_section(view):
     import polyscope.imgui as psim
 
     m = view.model
     st = m.stats
-    psim.TextUnformatted(f"step {st['step_ms']:.2f} ms, worst of last second {st['worst_step_ms']:.2f} ms")
-    psim.TextUnformatted(f"solve {st['solve_ms']:.2f} ms ({m.iterations_per_frame} it), "
-                         f"evaluate {st['eval_ms']:.2f} ms")
+    psim.TextWrapped(f"step {st['step_ms']:.2f} ms; worst of the last second {st['worst_step_ms']:.2f} ms")
+    psim.TextWrapped(f"solve {st['solve_ms']:.2f} ms ({m.iterations_per_frame} it), "
+                     f"evaluate {st['eval_ms']:.2f} ms")
     psim.TextUnformatted(f"energy {st['energy']:.3e}")
     psim.TextUnformatted(f"constraint error {100 * st['constraint_error']:.3f}% diag")
     if m.V is not None:
         psim.TextUnformatted(f"{m.V.shape[0]} vertices, {len(m.handles)} handles")
+
+
+# ---------------------------------------------------------------------- the timeline
+def timeline_panel(view):
+    """Play, scrub, keys (marked on the time bar), fps and the animation export."""
+    import polyscope.imgui as psim
+
+    m = view.model
+    doc = m.doc
+    start, end = timeline.time_range(doc)
+    span = max(2.0, end * 1.25)
+    if psim.Button("Stop" if m.playing else "Play"):
+        try_command(m, m.toggle_play)
+    for label, fn in (("|<", lambda: m.jump_key(-1)), ("<", lambda: m.step_frame(-1)),
+                      (">", lambda: m.step_frame(+1)), (">|", lambda: m.jump_key(+1))):
+        psim.SameLine()
+        if psim.Button(label):
+            try_command(m, fn)
+    psim.SameLine()
+    psim.PushItemWidth(-1)
+    changed, t = psim.SliderFloat("##time", float(doc.time), 0.0, float(span),
+                                  f"%.2f s (frame {int(round(doc.time * doc.fps))})")
+    rect_min, rect_max = psim.GetItemRectMin(), psim.GetItemRectMax()
+    if psim.IsItemActivated():
+        m.begin_drag()
+    if changed:
+        try_command(m, m.set_time, t, record=False)
+    psim.PopItemWidth()
+    draw = psim.GetWindowDrawList()
+    grab = 8.0  # the slider's travel is inset by about half its grab
+    x0, x1 = rect_min[0] + grab, rect_max[0] - grab
+    yb = rect_max[1] - 2
+    for key in doc.keys:
+        x = x0 + (x1 - x0) * key.time / span
+        draw.AddTriangleFilled((x - 5, yb), (x + 5, yb), (x, yb - 7), rgba_u32(KEY_COLOR))
+    if psim.Button("Key (I)"):
+        try_command(m, m.add_key)
+    psim.SameLine()
+    if psim.Button("Delete key"):
+        try_command(m, m.delete_key)
+    psim.SameLine()
+    psim.PushItemWidth(60)
+    changed, fps = psim.InputFloat("fps", float(doc.fps), 0, 0, "%.0f")
+    if psim.IsItemDeactivatedAfterEdit():
+        try_command(m, m.set_fps, fps)
+    psim.PopItemWidth()
+    psim.SameLine()
+    psim.TextUnformatted(f"{len(doc.keys)} keys")
+    psim.SameLine()
+    stem = m.stem() if m.V is not None else "mesh"
+    psim.PushItemWidth(-170)
+    _, view.fields["animation"] = psim.InputTextWithHint("##animation", f"{stem}-animation.glb or NAME_%04d.obj",
+                                                         view.fields["animation"])
+    psim.PopItemWidth()
+    psim.SameLine()
+    if psim.Button("Export animation"):
+        try_command(m, m.export_animation, view.fields["animation"] or None)

@@ -144,3 +144,80 @@ def test_every_panel_section_draws_without_error(view):
     ticks(5)
     assert not view.model.error
     ps.screenshot_to_buffer(include_UI=True)
+
+
+def test_the_camera_frames_the_shape_in_the_space_the_panels_leave(view):
+    m = view.model
+    V = m.V
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2] - 10 * V[:, 0])], 0.1)
+    T = np.eye(4)
+    T[0, 3] = -0.8  # drag the prong far to the left, towards the panel
+    m.set_handle_transform(k, T, record=True)
+    ticks(40)
+    view.run_action("frame_shape")  # the F key
+    ticks(2)
+    img = ps.screenshot_to_buffer(transparent_bg=False).astype(int)
+    x, y, w, h = view.layout.viewport
+    shape = np.abs(img[..., :3] - img[2, -3, :3]).sum(axis=2) > 40
+    ys, xs = np.nonzero(shape)
+    assert xs.min() >= view.layout.panel[0] + view.layout.panel[2]  # nothing behind the panel
+    assert ys.max() <= y + h  # nor behind the timeline
+    assert abs(0.5 * (xs.min() + xs.max()) - (x + w / 2)) < 0.1 * w
+
+
+def test_key_actions_run_their_commands(view):
+    m = view.model
+    V = m.V
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2])], 0.1)
+    assert view.run_action("toggle_anchor") and m.handles[k].anchor  # P
+    view.run_action("toggle_anchor")
+    view.run_action("add_key")  # I
+    m.set_handle_fields(k, [0, 0.2, 0], [0, 0, 0], [1, 1, 1])
+    m.set_time(1.0)
+    m.set_handle_fields(k, [0, 0.2, 0], [0, 0, 0], [1, 1, 1])
+    view.run_action("add_key")
+    assert len(m.doc.keys) == 2
+    view.run_action("previous_key")  # Down
+    assert m.doc.time == 0.0
+    view.run_action("play")  # Space
+    assert m.playing
+    ticks(3)
+    view.run_action("cancel")  # Esc stops
+    assert not m.playing
+    view.run_action("reset_pose")  # Alt+R
+    assert np.allclose(m.handles[k].transform, np.eye(4)) and m.status == "pose reset"
+    view.run_action("grow_region")  # Ctrl+=
+    assert "grown" in m.status
+    m.select_handle(-1)
+    assert not view.run_action("delete_handle") and "select a handle" in m.status
+
+
+def test_brush_and_comparison_are_drawn(view):
+    m = view.model
+    V = m.V
+    m.set_display(tool="brush")
+    view.hover = ("shape", V[np.argmax(V[:, 2])], 0)
+    view._draw_brush()
+    assert ps.has_point_cloud("brush")
+    m.set_display(tool="select")
+    ticks(1)
+    assert not ps.has_point_cloud("brush")
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2])], 0.1)
+    T = np.eye(4)
+    T[1, 3] = 0.3
+    m.set_handle_transform(k, T, record=True)
+    view.set_compare("fmm")
+    m.wait()
+    ticks(20)
+    assert ps.has_surface_mesh("compare")
+    offset = np.asarray(view.compare_offset)
+    assert np.linalg.norm(offset) > 0.4  # beside, not on top
+    view.set_compare("fmm", "ghost")
+    ticks(5)
+    assert ps.has_surface_mesh("compare")
+    view.set_compare(None)
+    ticks(2)
+    assert not ps.has_surface_mesh("compare")

@@ -28,28 +28,49 @@ def xdo(display, *args):
                    env={**os.environ, "DISPLAY": display})
 
 
-@pytest.fixture()
-def editor(tmp_path):
-    display = ":97"
+def start_editor(tmp_path, *args, display=":97"):
+    """Xvfb and the editor on the fork demo; yields (display, app, tmp) once it is ready."""
     xvfb = subprocess.Popen(["Xvfb", display, "-screen", "0", "1280x800x24"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     time.sleep(1.5)
     log = open(tmp_path / "editor.log", "w")
     env = {**os.environ, "DISPLAY": display, "IRBF_CACHE_DIR": str(tmp_path / "cache"),
            "IRBF_CONFIG_DIR": str(tmp_path / "config")}
-    app = subprocess.Popen([sys.executable, "-m", "irbf_editor", "--demo", "fork"], cwd=ROOT,
-                           env=env, stdout=log, stderr=subprocess.STDOUT)
+    app = subprocess.Popen([sys.executable, "-m", "irbf_editor", "--demo", "fork", *args],
+                           cwd=tmp_path, env={**env, "PYTHONPATH": str(ROOT)}, stdout=log,
+                           stderr=subprocess.STDOUT)
     deadline = time.time() + 60
     while time.time() < deadline and "ready:" not in (tmp_path / "editor.log").read_text():
         if app.poll() is not None:
             break
         time.sleep(0.5)
     time.sleep(2.0)
-    yield display, app, tmp_path
-    app.terminate()
-    app.wait(timeout=20)
-    xvfb.terminate()
-    log.close()
+    try:
+        yield display, app, tmp_path
+    finally:
+        app.terminate()
+        app.wait(timeout=20)
+        xvfb.terminate()
+        log.close()
+
+
+@pytest.fixture()
+def editor(tmp_path):
+    yield from start_editor(tmp_path)
+
+
+def shape_point(display, tmp, name="0.png"):
+    """A point on the fork's upper part, in the space the panel leaves."""
+    from irbf_editor.window import initial_window_size, layout
+
+    W, H = initial_window_size((1280, 800))
+    lay = layout(W, H)
+    before = grab(display, tmp / name)
+    x_lo = lay.viewport[0] + 5
+    ys, xs = np.nonzero(np.abs(before - before[5, W - 5]).sum(axis=2) > 60)
+    middle = (xs > x_lo) & (xs < W - 5) & (ys < lay.viewport[3])
+    assert middle.sum() > 500, "the shape is not in the free part of the window"
+    return before, int(np.median(xs[middle])), int(np.percentile(ys[middle], 20))
 
 
 def test_click_adds_a_handle_and_the_gizmo_drags_the_mesh(editor):
@@ -58,16 +79,7 @@ def test_click_adds_a_handle_and_the_gizmo_drags_the_mesh(editor):
     assert app.poll() is None and "ready:" in text, text
     # The window follows the screen (1280x800) and the fork stands upright in the space the
     # panel leaves: shift+click on a prong's upper part.
-    from irbf_editor.window import initial_window_size, layout
-
-    W, H = initial_window_size((1280, 800))
-    lay = layout(W, H)
-    before = grab(display, tmp / "0.png")
-    x_lo = lay.viewport[0] + 5
-    ys, xs = np.nonzero(np.abs(before - before[5, W - 5]).sum(axis=2) > 60)
-    middle = (xs > x_lo) & (xs < W - 5) & (ys < lay.viewport[3])
-    assert middle.sum() > 500, "the shape is not in the free part of the window"
-    x0, y0 = int(np.median(xs[middle])), int(np.percentile(ys[middle], 20))
+    before, x0, y0 = shape_point(display, tmp)
     xdo(display, "mousemove", x0, y0)
     xdo(display, "keydown", "shift", "click", 1, "keyup", "shift")
     time.sleep(1.5)
@@ -85,3 +97,28 @@ def test_click_adds_a_handle_and_the_gizmo_drags_the_mesh(editor):
     assert "drag started" in text and "drag ended" in text, text
     assert np.mean(np.abs(dragged - clicked).sum(axis=2) > 60) > 0.002
     assert app.poll() is None  # still running
+
+
+@pytest.fixture()
+def slow_editor(tmp_path):
+    yield from start_editor(tmp_path, "--max-fps", "1", "--no-warm", display=":98")
+
+
+def test_quick_taps_at_one_frame_per_second_are_not_lost(slow_editor):
+    display, app, tmp = slow_editor
+    _, x0, y0 = shape_point(display, tmp)
+    # Three shift+clicks and three Ctrl+Z taps, each far shorter than a frame.
+    for dx, dy in ((0, 0), (-30, 280), (30, 280)):
+        xdo(display, "mousemove", x0 + dx, y0 + dy)
+        xdo(display, "keydown", "shift", "click", 1, "keyup", "shift")
+        time.sleep(0.3)
+    for _ in range(3):
+        xdo(display, "key", "--delay", "1", "ctrl+z")
+    deadline = time.time() + 40
+    while time.time() < deadline and (tmp / "editor.log").read_text().count("undone") < 3:
+        time.sleep(0.5)
+    text = (tmp / "editor.log").read_text()
+    assert text.count("added handle") == 3 and text.count("undone") == 3, text[-3000:]
+    assert "nothing to undo" not in text
+    # no .polyscope.ini or imgui.ini left in the working folder
+    assert not (tmp / ".polyscope.ini").exists() and not (tmp / "imgui.ini").exists()
