@@ -3,7 +3,11 @@
 A key is the transforms of all handles at one time. Between two keys each handle's transform
 is interpolated about its pivot (:func:`irbf_core.transforms.interpolate`: translation and
 scale linearly, rotation by slerp); before the first key and after the last one it holds.
-Baking solves every frame warm-started from the previous one, until the frame has converged.
+Baking solves every frame warm-started from the previous one, until the frame has converged;
+a frame on a key is solved as ``irbf pose`` solves that pose (from the rest pose, rotations
+seeded from the handles, :data:`KEY_ITERATIONS` iterations), so keys are exact: warm-started
+local/global iterations converge irregularly, and a frame can look converged while it is still
+1e-3 of the diagonal away.
 
 Keys files (``irbf animate --keys``)::
 
@@ -24,11 +28,13 @@ from .transforms import interpolate
 #: Iterations per solve while baking, and the most a frame may take to converge.
 BAKE_CHUNK = 10
 BAKE_MAX_ITERATIONS = 400
-#: A frame has converged when a chunk of iterations moves no vertex (of a sample) by more than
-#: this fraction of the bounding-box diagonal.
-BAKE_TOLERANCE = 1e-5
+#: A frame has converged when its vertices (a sample) are estimated to be within this fraction
+#: of the bounding-box diagonal of where the iterations lead.
+BAKE_TOLERANCE = 1e-4
 #: Vertices followed for the convergence test.
 BAKE_SAMPLE = 512
+#: Iterations of a frame that falls on a key, from the rest pose (those of ``irbf pose``).
+KEY_ITERATIONS = 200
 
 
 @dataclass
@@ -151,23 +157,37 @@ def pivots_of(V, handles):
 
 def solve_converged(deformer, tracker, diagonal, chunk=BAKE_CHUNK, max_iterations=BAKE_MAX_ITERATIONS,
                     tolerance=BAKE_TOLERANCE):
-    """Solve in chunks of iterations until the tracked points move less than ``tolerance``
-    of the diagonal over a chunk; returns the iterations run."""
+    """Solve in chunks of iterations until the tracked points are within ``tolerance`` of the
+    diagonal of where the iterations lead; returns the iterations run.
+
+    The distance left is estimated from the last two chunks' moves ``c1, c2`` as for a
+    geometric sequence, ``c2 r / (1 - r)`` with ``r = c2 / c1``: a slow but steady drift is not
+    taken for convergence.
+    """
     before = tracker()
     done = 0
+    last = None
+    goal = tolerance * diagonal
     while done < max_iterations:
         deformer.solve(chunk)
         done += chunk
         now = tracker()
-        if np.max(np.linalg.norm(now - before, axis=1)) <= tolerance * diagonal:
-            break
+        move = float(np.max(np.linalg.norm(now - before, axis=1)))
         before = now
+        if move <= 1e-3 * goal:
+            break
+        if last is not None and last > 0:
+            rate = min(move / last, 0.999)
+            if move * rate / (1.0 - rate) <= goal and move <= goal:
+                break
+        last = move
     return done
 
 
 def bake(deformer, animation, fps, progress=None, **solve_options):
     """Frames of the animation: every frame's handle transforms set, solved warm-started from
-    the previous frame until converged (:func:`solve_converged`), evaluated exactly.
+    the previous frame until converged (:func:`solve_converged`), a key's frame from the rest
+    pose like ``irbf pose``; evaluated exactly.
 
     Parameters
     ----------
@@ -192,9 +212,15 @@ def bake(deformer, animation, fps, progress=None, **solve_options):
     tracker = deformer.point_tracker(V[::step])
     frames = np.empty((times.size, V.shape[0], 3), dtype=np.float32)
     iterations = np.zeros(times.size, dtype=np.int64)
+    on_key = np.min(np.abs(times[:, None] - animation.times[None, :]), axis=1) <= 1e-9
     for f, t in enumerate(times):
         deformer.set_handle_transforms(animation.pose_at(t))
-        iterations[f] = solve_converged(deformer, tracker, diagonal, **solve_options)
+        if on_key[f]:
+            deformer.reset_pose()
+            deformer.solve(KEY_ITERATIONS)
+            iterations[f] = KEY_ITERATIONS
+        else:
+            iterations[f] = solve_converged(deformer, tracker, diagonal, **solve_options)
         frames[f] = deformer.vertices()
         if progress is not None:
             progress(f + 1, times.size)
