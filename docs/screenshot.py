@@ -1,7 +1,8 @@
-"""Make docs/editor.png: the editor on its demo, headless, posed through the same commands the
-mouse triggers (an anchor on the hind legs, the head turned and a front leg raised).
+"""Make docs/editor.png: the editor on its demo creature, headless, posed through the same
+commands the mouse and keys trigger: three feet anchored, the head turned (L over the head
+takes it whole), a front leg raised and the tail up, the rigidity spheres shown.
 
-    python docs/screenshot.py
+    python docs/screenshot.py [OUT.png]
 """
 from pathlib import Path
 import sys
@@ -14,50 +15,42 @@ import polyscope as ps  # noqa: E402
 
 from irbf_editor.app import build  # noqa: E402
 
-view = build(["--no-cache"], backend="openGL3_egl")
+out = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent / "editor.png"
+view = build(["--no-cache", "--no-warm"], backend="openGL3_egl")
 ps.set_window_size(1600, 900)
 ps.set_frame_tick_limit_fps_mode("ignore_limits")
 m = view.model
 m.wait()
+
+
+def ticks(n):
+    for _ in range(n):
+        ps.frame_tick()
+
+
+def near(p):
+    return m.V[np.argmin(np.linalg.norm(m.V - np.asarray(p), axis=1))]
+
+
+ticks(3)
 V = m.V
-for _ in range(3):
-    ps.frame_tick()
-feet = V[:, 2] < 0.2
-front_leg = feet & (V[:, 0] > 0.4) & (V[:, 1] < -0.2)  # the leg facing the camera
-m.add_handle(V[feet & ~front_leg].mean(axis=0), 0.0, anchor=True)
-m.handles[-1].vertices = np.flatnonzero(feet & ~front_leg)  # three feet stay on the ground
-m.add_handle(V[np.argmax(V[:, 0])], 0.3)
-head = len(m.handles) - 1
-m.add_handle(V[front_leg].mean(axis=0), 0.2)
-leg = len(m.handles) - 1
-for _ in range(3):
-    ps.frame_tick()
-
-
-def rot(axis, angle):
-    a = np.asarray(axis, float) / np.linalg.norm(axis)
-    K = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
-
-
-moves = {head: (rot([0, 0, 1], 0.4), [-0.05, 0.15, 0.1]),
-         leg: (rot([0, 1, 0], -0.5), [0.25, 0.0, 0.3])}
-for k, (R, t) in moves.items():
-    g, last = view.gizmos[k]
-    for s in np.linspace(0, 1, 10)[1:]:
-        G = last.copy()
-        angle = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1)) * s
-        axis = [0, 0, 1] if k == head else [0, 1, 0]
-        G[:3, :3] = rot(axis, angle if k == head else -angle) @ last[:3, :3]
-        G[:3, 3] = last[:3, 3] + s * np.asarray(t)
-        g.set_transform(G)
-        for _ in range(6):
-            ps.frame_tick()
-    view.end_drag()
+feet = V[:, 2] < 0.05
+front = (V[:, 0] > 0.4) & (V[:, 1] < -0.2)
+m.add_handle_vertices(np.flatnonzero(feet & ~front), anchor=True, name="three feet")
+head = m.add_part_handle(near([1.45, 0.0, 1.98]))
+leg = m.add_part_handle(near([0.8, -0.55, 0.0]))
+tail = m.add_part_handle(near([-1.6, 0.0, 1.5]))
+m.set_handle_fields(head, [-0.1, -0.3, 0.1], [0, -20, 45], [1, 1, 1])
+m.set_handle_fields(leg, [0.35, -0.15, 0.5], [-30, -50, 0], [1, 1, 1])
+m.set_handle_fields(tail, [-0.1, 0.1, 0.45], [20, 45, 0], [1, 1, 1])
+m.select_handle(head)
+m.set_display(show_spheres=True, sphere_transparency=0.3, gizmo_mode="rotate")
+view.open_sections = {"File": False, "Handles": True, "Transform of the selected handle": True,
+                      "Interior distance": False, "Display": False, "Stats": True}
+ticks(60)
+ps.look_at((2.2, -4.6, 2.4), (0.0, 0.0, 0.9))  # three quarters from the front
+view.frame_shape()
 m.update_stats()
-for _ in range(20):
-    ps.frame_tick()
-ps.frame_tick()
-out = Path(__file__).resolve().parent / "editor.png"
+ticks(4)
 ps.screenshot(str(out), transparent_bg=False, include_UI=True)
 print("wrote", out, m.stats)

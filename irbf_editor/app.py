@@ -48,6 +48,7 @@ class EditorView:
     def __init__(self, model: EditorModel):
         self.model = model
         self.expand_all = False       # open every panel section (tests, screenshots)
+        self.open_sections = {}       # section title -> open (tests, screenshots)
         self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "",
                        "pose_name": "", "animation": "", "plane": (0.0, 1.0, 0.0, 0.0)}
         self._pending = {}            # slider values not yet applied (applied on release)

@@ -882,7 +882,7 @@ class EditorModel:
         """(translate (3,), rotate in degrees (3,), scale (3,)) of handle k about its pivot."""
         self._check_handle(k)
         h = self.doc.handles[k]
-        return transform_fields(h.transform, h.center)
+        return tuple(np.where(np.abs(v) < 5e-9, 0.0, v) for v in transform_fields(h.transform, h.center))
 
     def set_handle_fields(self, k, translate, rotate, scale, record=True):
         """Type the transform of handle k: translation of its pivot, Euler degrees (x, y, z of

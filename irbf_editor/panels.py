@@ -62,18 +62,17 @@ def draw(view):
         psim.PopStyleColor(2)
 
 
-def _open_flag(view, default_open):
-    import polyscope.imgui as psim
-
-    if view.expand_all:  # ImGui remembers a collapsed header: force it open
-        psim.SetNextItemOpen(True, psim.ImGuiCond_Always)
-    return psim.ImGuiTreeNodeFlags_DefaultOpen if default_open else 0
-
-
 def section(view, title, default_open=True):
+    """A collapsing header; ``view.expand_all`` opens them all and ``view.open_sections``
+    (title -> bool) sets some (ImGui remembers a header's state: tests and screenshots force
+    it)."""
     import polyscope.imgui as psim
 
-    return psim.CollapsingHeader(title, _open_flag(view, default_open))
+    if title in view.open_sections:
+        psim.SetNextItemOpen(bool(view.open_sections[title]), psim.ImGuiCond_Always)
+    elif view.expand_all:
+        psim.SetNextItemOpen(True, psim.ImGuiCond_Always)
+    return psim.CollapsingHeader(title, psim.ImGuiTreeNodeFlags_DefaultOpen if default_open else 0)
 
 
 def main_panel(view):

@@ -59,3 +59,14 @@ def test_the_editor_imports_only_exported_core_names():
                 problems += [f"{path.name}: import {a.name}" for a in node.names
                              if a.name.startswith("irbf_core.")]
     assert problems == []
+
+
+def test_every_key_is_listed_in_the_readme_and_in_help():
+    from irbf_editor.keys import KEY_BINDINGS, MOUSE_BINDINGS, help_lines
+
+    readme = (EDITOR.parent / "README.md").read_text()
+    section = readme[readme.index("### Mouse and keys"):readme.index("### Posing")]
+    missing = [b.label for b in KEY_BINDINGS if f"`{b.label}`" not in section and b.label not in section]
+    assert missing == []
+    shown = " ".join(k for k, _ in help_lines())
+    assert all(b.label in shown for b in KEY_BINDINGS) and all(k in shown for k, _ in MOUSE_BINDINGS)
