@@ -105,7 +105,6 @@ class EditorView:
             self._draw_colors()
         self._draw_spheres(pose_changed)
         self._draw_compare()
-        self._draw_brush()
 
     def colors_key(self):
         """What the vertex colours depend on besides the pose."""
@@ -246,21 +245,24 @@ class EditorView:
             self.frame_shape()
 
     def _draw_brush(self):
-        """The brush: a translucent sphere of its radius where it would paint."""
+        """The brush: a circle of its radius around the cursor where it would paint, drawn over
+        the scene by ImGui (a scene object would be picked instead of the shape)."""
         import polyscope as ps
+        import polyscope.imgui as psim
 
         m = self.model
-        show = m.display.tool in ("brush", "density") and self.hover is not None \
-            and self.hover[0] == "shape"
-        if not show:
-            if ps.has_point_cloud("brush"):
-                ps.remove_point_cloud("brush")
+        if m.display.tool not in ("brush", "density") or self.hover is None or self.hover[0] != "shape":
             return
-        r = m.display.brush_radius * m.diagonal()
+        cam = ps.get_view_camera_parameters()
+        depth = float(np.dot(self.hover[1] - np.asarray(cam.get_position()), cam.get_look_dir()))
+        if depth <= 0:
+            return
+        height = self.layout.height
+        pixels = m.display.brush_radius * m.diagonal() * height / (
+            2.0 * depth * np.tan(np.radians(ps.get_vertical_fov_degrees()) / 2.0))
         color = (0.2, 0.8, 0.35) if m.display.tool == "density" else (1.0, 0.85, 0.1)
-        pc = ps.register_point_cloud("brush", self.hover[1][None, :], radius=r, color=color,
-                                     transparency=0.3)
-        pc.set_radius(r, relative=False)
+        x, y = psim.GetMousePos()
+        psim.GetForegroundDrawList().AddCircle((x, y), float(pixels), panels.rgba_u32(color), 48, 2.0)
 
     def frame_shape(self, reset_orientation=False):
         """Frame the (posed) shape, and the compared copy beside it, in the part of the window
@@ -331,6 +333,7 @@ class EditorView:
         if self.dragging is None and not self.painting:
             m.autosave()
         self._sync_scene(pose_changed)
+        self._draw_brush()
         if self.dragging is not None and not psim.IsMouseDown(0):
             self.end_drag()
         if self.dragging is None and not self.painting and m.display.tool == "select":

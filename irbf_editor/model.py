@@ -412,11 +412,11 @@ class EditorModel:
                 h.transform[:3, 3] = shift
         return h
 
-    def _append_handle(self, h):
+    def _append_handle(self, h, what=""):
         self.doc.handles.append(h)
         self.doc.selected_handle = len(self.doc.handles) - 1
         self._changed()
-        self._say(f"added {h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else ""))
+        self._say(f"added {h.name}: {what}{h.vertices.size} vertices" + (" (anchor)" if h.anchor else ""))
         return self.doc.selected_handle
 
     def add_handle(self, point, radius, anchor=False):
@@ -655,8 +655,9 @@ class EditorModel:
         if new.compare_method != old.compare_method:
             self._start_compare(new.compare_method)
         def said(value):
-            return {True: "on", False: "off", None: "none"}.get(value, value) \
-                if isinstance(value, (bool, type(None))) else value
+            if isinstance(value, (bool, type(None))):
+                return {True: "on", False: "off", None: "none"}[value]
+            return f"{value:.3g}" if isinstance(value, float) else value
 
         self._say(", ".join(f"{k.replace('_', ' ')}: {said(v)}" for k, v in changes.items()))
 
@@ -705,9 +706,7 @@ class EditorModel:
         self._require_mesh()
         vertices = part_at(self.graph(), self._rest_point(point))
         self._record()
-        k = self._append_handle(self._new_handle(vertices, anchor))
-        self._say(f"added {self.doc.handles[k].name}: the part under the cursor, {vertices.size} vertices")
-        return k
+        return self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ")
 
     def grow_handle(self, k):
         """Handle k's region and its neighbours (one ring)."""
@@ -873,9 +872,7 @@ class EditorModel:
         m = self._new_handle(vertices, h.anchor, name=f"{h.name} (mirror)")
         m.transform = reflect_transform(h.transform, self.doc.symmetry)
         m.mirror, h.mirror = h.uid, m.uid
-        k2 = self._append_handle(m)
-        self._say(f"added {m.name}: {vertices.size} vertices")
-        return k2
+        return self._append_handle(m)
 
     # ------------------------------------------------------------------ transform fields
     def handle_fields(self, k):

@@ -218,21 +218,12 @@ def handles_section(view):
     psim.SameLine()
     if psim.Button("Reset pose (Alt+R)"):
         m.reset_pose()
-    psim.TextUnformatted("gizmo:")
-    for mode, key in (("translate", "W"), ("rotate", "E"), ("scale", "R")):
-        psim.SameLine()
-        if psim.RadioButton(f"{mode} ({key})", d.gizmo_mode == mode):
-            m.set_display(gizmo_mode=mode)
-    psim.TextUnformatted("axes:")
-    for space in ("world", "local"):
-        psim.SameLine()
-        if psim.RadioButton(space, d.gizmo_space == space):
-            m.set_display(gizmo_space=space)
-    psim.TextUnformatted("mouse:")
-    for tool, label in (("select", "select"), ("brush", "brush (B)")):
-        psim.SameLine()
-        if psim.RadioButton(label, d.tool == tool):
-            m.set_display(tool=tool)
+    radio_row("gizmo", (("translate", "move W"), ("rotate", "turn E"), ("scale", "scale R")),
+              d.gizmo_mode, lambda v: m.set_display(gizmo_mode=v))
+    radio_row("axes", (("world", "world"), ("local", "local")), d.gizmo_space,
+              lambda v: m.set_display(gizmo_space=v))
+    radio_row("mouse", (("select", "select"), ("brush", "brush B")), d.tool,
+              lambda v: m.set_display(tool=v))
     radius = d.region_radius if d.region_radius is not None else 0.0
     changed, radius = psim.SliderFloat("click radius", radius, 0.0, 0.2,
                                        "default" if d.region_radius is None else "%.3f diag")
@@ -244,6 +235,17 @@ def handles_section(view):
     psim.TextWrapped("Shift+click: a round patch; L over a limb: the whole limb; brush: paint "
                      "(Ctrl erases, wheel sizes).")
     legend(colors.HANDLE_LEGEND)
+
+
+def radio_row(title, choices, current, choose):
+    """A label and a row of radio buttons (value, label); ``choose(value)`` on a click."""
+    import polyscope.imgui as psim
+
+    psim.TextUnformatted(f"{title}:")
+    for j, (value, label) in enumerate(choices):
+        psim.SameLine(60 + 92 * j)
+        if psim.RadioButton(f"{label}##{title}", current == value) and current != value:
+            choose(value)
 
 
 def legend(entries):
@@ -559,11 +561,10 @@ def timeline_panel(view):
     psim.PopItemWidth()
     psim.SameLine()
     psim.TextUnformatted(f"{len(doc.keys)} keys")
-    psim.SameLine()
     stem = m.stem() if m.V is not None else "mesh"
-    psim.PushItemWidth(-170)
-    _, view.fields["animation"] = psim.InputTextWithHint("##animation", f"{stem}-animation.glb or NAME_%04d.obj",
-                                                         view.fields["animation"])
+    psim.PushItemWidth(-150)
+    _, view.fields["animation"] = psim.InputTextWithHint(
+        "##animation", f"{stem}-animation.glb, or NAME_%04d.obj for a sequence", view.fields["animation"])
     psim.PopItemWidth()
     psim.SameLine()
     if psim.Button("Export animation"):

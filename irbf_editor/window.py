@@ -134,7 +134,7 @@ class Layout:
     viewport: tuple
 
 
-def layout(width, height, panel_width=None, timeline_height=96, margin=6):
+def layout(width, height, panel_width=None, timeline_height=112, margin=6):
     """Panel on the left (a third of the window, 300 to 400 px), timeline at the bottom."""
     width, height = int(width), int(height)
     pw = int(panel_width or np.clip(width // 3, 300, 400))
