@@ -244,25 +244,33 @@ class EditorView:
             self.compare_offset = right * width * 1.2
             self.frame_shape()
 
-    def _draw_brush(self):
-        """The brush: a circle of its radius around the cursor where it would paint, drawn over
-        the scene by ImGui (a scene object would be picked instead of the shape)."""
+    def brush_circle(self):
+        """(x, y, radius) in pixels of the brush around the cursor, or None when no brush is
+        over the shape."""
         import polyscope as ps
         import polyscope.imgui as psim
 
         m = self.model
         if m.display.tool not in ("brush", "density") or self.hover is None or self.hover[0] != "shape":
-            return
+            return None
         cam = ps.get_view_camera_parameters()
         depth = float(np.dot(self.hover[1] - np.asarray(cam.get_position()), cam.get_look_dir()))
         if depth <= 0:
-            return
-        height = self.layout.height
-        pixels = m.display.brush_radius * m.diagonal() * height / (
+            return None
+        pixels = m.display.brush_radius * m.diagonal() * self.layout.height / (
             2.0 * depth * np.tan(np.radians(ps.get_vertical_fov_degrees()) / 2.0))
-        color = (0.2, 0.8, 0.35) if m.display.tool == "density" else (1.0, 0.85, 0.1)
         x, y = psim.GetMousePos()
-        psim.GetForegroundDrawList().AddCircle((x, y), float(pixels), panels.rgba_u32(color), 48, 2.0)
+        return float(x), float(y), float(pixels)
+
+    def _draw_brush(self):
+        """The brush: a circle of its radius around the cursor where it would paint, drawn over
+        the scene by ImGui (a scene object would be picked instead of the shape)."""
+        import polyscope.imgui as psim
+
+        circle = self.brush_circle()
+        if circle is not None:
+            color = (0.2, 0.8, 0.35) if self.model.display.tool == "density" else (1.0, 0.85, 0.1)
+            psim.GetForegroundDrawList().AddCircle(circle[:2], circle[2], panels.rgba_u32(color), 48, 2.0)
 
     def frame_shape(self, reset_orientation=False):
         """Frame the (posed) shape, and the compared copy beside it, in the part of the window

@@ -197,13 +197,20 @@ def test_key_actions_run_their_commands(view):
 def test_brush_and_comparison_are_drawn(view):
     m = view.model
     V = m.V
+    import polyscope.imgui as psim
+
     m.set_display(tool="brush")
-    view.hover = ("shape", V[np.argmax(V[:, 2])], 0)
-    view._draw_brush()
-    assert ps.has_point_cloud("brush")
+    x, y, w, h = view.layout.viewport
+    psim.GetIO().AddMousePosEvent(float(x + w / 2), float(y + h / 2))  # over the fork's middle
+    ticks(2)
+    assert view.hover is not None and view.hover[0] == "shape"
+    cx, cy, r = view.brush_circle()
+    assert (cx, cy) == (x + w / 2, y + h / 2) and 3 < r < 0.2 * h  # 0.04 of the diagonal
+    m.set_display(brush_radius=0.08)
+    assert np.isclose(view.brush_circle()[2], 2 * r)
     m.set_display(tool="select")
     ticks(1)
-    assert not ps.has_point_cloud("brush")
+    assert view.brush_circle() is None
     m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
     k = m.add_handle(V[np.argmax(V[:, 2])], 0.1)
     T = np.eye(4)

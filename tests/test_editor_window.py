@@ -65,10 +65,15 @@ def shape_point(display, tmp, name="0.png"):
 
     W, H = initial_window_size((1280, 800))
     lay = layout(W, H)
-    before = grab(display, tmp / name)
-    x_lo = lay.viewport[0] + 5
-    ys, xs = np.nonzero(np.abs(before - before[5, W - 5]).sum(axis=2) > 60)
-    middle = (xs > x_lo) & (xs < W - 5) & (ys < lay.viewport[3])
+    deadline = time.time() + 30  # a slow (or loaded) machine may not have drawn it yet
+    while True:
+        before = grab(display, tmp / name)
+        x_lo = lay.viewport[0] + 5
+        ys, xs = np.nonzero(np.abs(before - before[5, W - 5]).sum(axis=2) > 60)
+        middle = (xs > x_lo) & (xs < W - 5) & (ys < lay.viewport[3])
+        if middle.sum() > 500 or time.time() > deadline:
+            break
+        time.sleep(1.0)
     assert middle.sum() > 500, "the shape is not in the free part of the window"
     return before, int(np.median(xs[middle])), int(np.percentile(ys[middle], 20))
 
