@@ -3,6 +3,7 @@
     irbf-editor [MESH | SESSION.json] [--distance NAME] [--no-cache]
 
 Shift+click on the surface adds a handle; dragging a gizmo poses; the panel has the rest.
+The view never writes the model's fields: every action is a model command.
 """
 from __future__ import annotations
 
@@ -15,31 +16,15 @@ from pathlib import Path
 
 import numpy as np
 
-from irbf_core import IRBFError
-from irbf_core.distances import DISTANCE_METHODS
-from irbf_core.sampling import SAMPLING_METHODS
+from irbf_core import DISTANCE_METHODS, IRBFError, cache_dir
 
+from . import colors, panels, window
+from .keys import KEY_BINDINGS, chord_matches
 from .model import EditorModel
 
 log = logging.getLogger("irbf_editor")
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
-DISTANCE_LABELS = {"euclidean": "Euclidean", "fmm": "FMM", "mvc": "MVC", "heat": "Heat"}
-BASE_COLOR = np.array([0.85, 0.78, 0.62])
-HANDLE_COLOR = np.array([0.95, 0.45, 0.1])
-ANCHOR_COLOR = np.array([0.2, 0.45, 0.95])
-SELECTED_COLOR = np.array([1.0, 0.85, 0.1])
-HELP = [
-    ("Shift + click", "add a handle on the surface (region radius in the panel)"),
-    ("drag a gizmo", "move or rotate the selected handle"),
-    ("Alt + click", "select the handle under the cursor"),
-    ("Ctrl + click", "select the sphere under the cursor (spheres shown)"),
-    ("Delete", "delete the selected handle"),
-    ("A", "turn the selected handle into an anchor and back"),
-    ("Ctrl + Z / Ctrl + Y", "undo / redo"),
-    ("Ctrl + S", "save the posed mesh"),
-    ("R", "reset the pose"),
-]
 
 
 def demo_mesh_path(name="creature"):
@@ -47,9 +32,7 @@ def demo_mesh_path(name="creature"):
     path = ASSETS / f"{name}.obj"
     if path.exists():
         return path
-    from irbf_core import save_mesh
-    from irbf_core.cache import cache_dir
-    from irbf_core.shapes import creature, tuning_fork
+    from irbf_core import creature, save_mesh, tuning_fork
 
     out = cache_dir() / f"{name}.obj"
     if not out.exists():
@@ -60,33 +43,33 @@ def demo_mesh_path(name="creature"):
 
 
 class EditorView:
-    """Polyscope structures, gizmos and the panel for one :class:`EditorModel`."""
+    """Polyscope structures, gizmos and the panels for one :class:`EditorModel`."""
 
     def __init__(self, model: EditorModel):
         self.model = model
-        self.region_radius = 0.05      # fraction of the diagonal
-        self.show_spheres = False
-        self.sphere_transparency = 0.35
-        self.show_centers = False
-        self.allow_gizmo_scaling = False
-        self._pending = {}            # slider values not yet applied (applied on release)
         self.expand_all = False       # open every panel section (tests, screenshots)
-        self.path_field = ""
-        self.save_field = ""
-        self.session_field = "session.json"
+        self.open_sections = {}       # section title -> open (tests, screenshots)
+        self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "",
+                       "pose_name": "", "animation": "", "plane": (0.0, 1.0, 0.0, 0.0)}
+        self._pending = {}            # slider values not yet applied (applied on release)
         self.drawn_version = -1
         self.drawn_mesh = None
+        self._colors_key = None
         self.gizmos = {}               # handle index -> (gizmo, last matrix)
+        self._gizmo_layout = None
         self.dragging = None
+        self.painting = False
+        self.hover = None              # (structure, position, index) under the mouse (brushes)
         self.trackers = None
+        self._spheres_key = None
+        self._compare_drawn = None     # (compare_version, layout) drawn
+        self.compare_offset = np.zeros(3)
         self.frame_count = 0
+        self._drawn_pose = -1
         self.centers_field = model.params.n_centers
+        self.layout = window.layout(*window.FALLBACK_SIZE)
 
     # ------------------------------------------------------------------ scene
-    def _diag(self):
-        m = self.model
-        return float(np.linalg.norm(np.ptp(m.V, axis=0))) if m.V is not None else 1.0
-
     def _sync_scene(self, pose_changed=False):
         import polyscope as ps
 
@@ -97,55 +80,77 @@ class EditorView:
             ps.remove_all_structures()
             self._remove_gizmos()
             self.mesh = ps.register_surface_mesh("shape", m.V, m.F, smooth_shade=True,
-                                                 color=tuple(BASE_COLOR))
+                                                 color=tuple(colors.BASE_COLOR))
             self.drawn_mesh = m.V
             self.trackers = None
             self._spheres_key = None  # remove_all_structures dropped the point clouds
+            self._compare_drawn = None
+            self._colors_key = None
             self.drawn_version = -1
-            self.save_field = str(Path(m.mesh_path).with_name(Path(m.mesh_path).stem + "-posed.obj")) \
-                if m.mesh_path else "posed.obj"
-            ps.reset_camera_to_home_view()
+            self._drawn_pose = -1
+            self.frame_shape(reset_orientation=True)
         d = m.deformer
         if d is not None and (self.trackers is None or self.trackers[0] is not d):
             sc, sr = d.sphere_geometry()
             self.trackers = (d, d.point_tracker(sc), d.point_tracker(d.center_positions()), sr)
             self.drawn_version = -1
-        if self.drawn_version != m.version and self.dragging is None:
-            self._draw_handles()
+        if self.drawn_version != m.version:
+            key = self.colors_key()
+            if key != self._colors_key:
+                self._draw_colors()
+                self._colors_key = key
+            self._sync_gizmos()
             self.drawn_version = m.version
+        elif pose_changed and m.display.show_distortion:
+            self._draw_colors()
         self._draw_spheres(pose_changed)
+        self._draw_compare()
 
-    def _draw_handles(self):
+    def colors_key(self):
+        """What the vertex colours depend on besides the pose."""
         m = self.model
-        colors = np.tile(BASE_COLOR, (m.V.shape[0], 1))
-        for k, h in enumerate(m.handles):
-            colors[h.vertices] = ANCHOR_COLOR if h.anchor else HANDLE_COLOR
-            if k == m.selected_handle:
-                colors[h.vertices] = 0.5 * colors[h.vertices] + 0.5 * SELECTED_COLOR
-        self.mesh.add_color_quantity("handles", colors, enabled=True)
-        self._sync_gizmos()
+        return (tuple((h.uid, h.anchor, h.vertices.size, int(h.vertices.sum())) for h in m.handles),
+                m.selected_handle, m.display.show_distortion, m.display.tool,
+                None if m.doc.density is None or m.display.tool != "density" else m.version)
+
+    def _draw_colors(self):
+        m = self.model
+        if m.display.tool == "density" and m.doc.density is not None:
+            c = colors.density_colors(m.doc.density)
+        else:
+            c = colors.vertex_colors(m.V.shape[0], m.handles, m.selected_handle,
+                                     m.distortion if m.display.show_distortion else None)
+        self.mesh.add_color_quantity("handles", c, enabled=True)
 
     def _sync_gizmos(self):
-        """One gizmo per free handle. They are only recreated when the set of handles changes
-        (a live gizmo must outlive edits: ImGuizmo may be holding it), otherwise moved to where
-        the document says (after an undo, a session load)."""
+        """One gizmo per free handle. They are only recreated when the set of handles or the
+        gizmo mode changes (a live gizmo must outlive edits: ImGuizmo may be holding it),
+        otherwise moved to where the document says (after an undo, a mirrored move)."""
         import polyscope as ps
 
         m = self.model
-        layout = tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles))
-        if layout != getattr(self, "_gizmo_layout", None):
+        mode = m.display.gizmo_mode
+        layout = (tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles)),
+                  mode, m.display.gizmo_space)
+        if layout != self._gizmo_layout and self.dragging is None:
             self._remove_gizmos()
             for k, h in enumerate(m.handles):
                 if h.anchor:
                     continue
                 g = ps.add_transformation_gizmo(f"handle {k}")
                 g.set_transform(h.gizmo_matrix())
-                g.set_allow_scaling(self.allow_gizmo_scaling)
+                g.set_allow_translation(mode == "translate")
+                g.set_allow_rotation(mode == "rotate")
+                g.set_allow_scaling(mode == "scale")
+                g.set_allow_nonuniform_scaling(mode == "scale")
+                g.set_interact_in_local_space(m.display.gizmo_space == "local")
                 g.set_enabled(True)
                 self.gizmos[k] = (g, h.gizmo_matrix())
             self._gizmo_layout = layout
             return
         for k, (g, last) in self.gizmos.items():
+            if k >= len(m.handles):
+                continue
             M = m.handles[k].gizmo_matrix()
             if k != self.dragging and not np.allclose(M, last, atol=1e-12):
                 g.set_transform(M)
@@ -166,33 +171,130 @@ class EditorView:
 
         if self.trackers is None:
             return
+        m = self.model
         d, sphere_pos, center_pos, radii = self.trackers
-        key = (id(d), self.show_spheres, self.show_centers, self.sphere_transparency,
-               self.model.selected_sphere)
-        if key == getattr(self, "_spheres_key", None):
-            if pose_changed and self.show_spheres:
+        key = (id(d), m.display.show_spheres, m.display.show_centers,
+               m.display.sphere_transparency, m.selected_sphere)
+        if key == self._spheres_key:
+            if pose_changed and m.display.show_spheres:
                 ps.get_point_cloud("spheres").update_point_positions(sphere_pos())
-            if pose_changed and self.show_centers:
+            if pose_changed and m.display.show_centers:
                 ps.get_point_cloud("centers").update_point_positions(center_pos())
             return
         self._spheres_key = key
-        self.mesh.set_transparency(0.45 if self.show_spheres else 1.0)
-        if self.show_spheres:
+        self.mesh.set_transparency(0.45 if m.display.show_spheres else 1.0)
+        if m.display.show_spheres:
             pc = ps.register_point_cloud("spheres", sphere_pos(), enabled=True,
-                                         transparency=self.sphere_transparency)
+                                         transparency=m.display.sphere_transparency)
             pc.add_scalar_quantity("radius", radii)
             pc.set_point_radius_quantity("radius", autoscale=False)
             sel = np.zeros(len(radii))
-            if 0 <= self.model.selected_sphere < len(radii):
-                sel[self.model.selected_sphere] = 1.0
+            if 0 <= m.selected_sphere < len(radii):
+                sel[m.selected_sphere] = 1.0
             pc.add_scalar_quantity("selected", sel, enabled=True, cmap="reds")
         elif ps.has_point_cloud("spheres"):
             ps.remove_point_cloud("spheres")
-        if self.show_centers:
+        if m.display.show_centers:
             ps.register_point_cloud("centers", center_pos(), enabled=True, radius=0.004,
                                     color=(0.1, 0.6, 0.3))
         elif ps.has_point_cloud("centers"):
             ps.remove_point_cloud("centers")
+
+    def _draw_compare(self):
+        """The pose under the compared method: beside the shape, or as a ghost over it."""
+        import polyscope as ps
+
+        m = self.model
+        P = m.compare_posed
+        if P is None or m.display.compare_method is None:
+            if ps.has_surface_mesh("compare"):
+                ps.remove_surface_mesh("compare")
+            self._compare_drawn = None
+            return
+        layout = m.display.compare_layout
+        state = (m.compare_version, layout, m.display.compare_method)
+        if state == self._compare_drawn:
+            return
+        offset = self.compare_offset if layout == "beside" else np.zeros(3)
+        if self._compare_drawn is None or self._compare_drawn[1:] != state[1:] \
+                or not ps.has_surface_mesh("compare"):
+            label = m.display.compare_method
+            mesh = ps.register_surface_mesh("compare", P + offset, m.F, smooth_shade=True,
+                                            color=(0.55, 0.7, 0.95))
+            mesh.set_transparency(0.4 if layout == "ghost" else 1.0)
+            log.info("showing the %s pose %s", label, layout)
+        else:
+            ps.get_surface_mesh("compare").update_vertex_positions(P + offset)
+        self._compare_drawn = state
+
+    def set_compare(self, method, layout=None):
+        """Show the pose under another distance method (None: stop); beside the shape the
+        copy sits one shape width to the camera's right."""
+        import polyscope as ps
+
+        m = self.model
+        changes = {"compare_method": method}
+        if layout is not None:
+            changes["compare_layout"] = layout
+        m.set_display(**changes)
+        if method is not None:
+            right = np.asarray(ps.get_view_camera_parameters().get_right_dir(), dtype=np.float64)
+            P = m.posed if m.posed is not None else m.V
+            width = float(np.ptp(P @ right))
+            self.compare_offset = right * width * 1.2
+            self.frame_shape()
+
+    def brush_circle(self):
+        """(x, y, radius) in pixels of the brush around the cursor, or None when no brush is
+        over the shape."""
+        import polyscope as ps
+        import polyscope.imgui as psim
+
+        m = self.model
+        if m.display.tool not in ("brush", "density") or self.hover is None or self.hover[0] != "shape":
+            return None
+        cam = ps.get_view_camera_parameters()
+        depth = float(np.dot(self.hover[1] - np.asarray(cam.get_position()), cam.get_look_dir()))
+        if depth <= 0:
+            return None
+        pixels = m.display.brush_radius * m.diagonal() * self.layout.height / (
+            2.0 * depth * np.tan(np.radians(ps.get_vertical_fov_degrees()) / 2.0))
+        x, y = psim.GetMousePos()
+        return float(x), float(y), float(pixels)
+
+    def _draw_brush(self):
+        """The brush: a circle of its radius around the cursor where it would paint, drawn over
+        the scene by ImGui (a scene object would be picked instead of the shape)."""
+        import polyscope.imgui as psim
+
+        circle = self.brush_circle()
+        if circle is not None:
+            color = (0.2, 0.8, 0.35) if self.model.display.tool == "density" else (1.0, 0.85, 0.1)
+            psim.GetForegroundDrawList().AddCircle(circle[:2], circle[2], panels.rgba_u32(color), 48, 2.0)
+
+    def frame_shape(self, reset_orientation=False):
+        """Frame the (posed) shape, and the compared copy beside it, in the part of the window
+        the panels leave."""
+        import polyscope as ps
+
+        m = self.model
+        if m.V is None:
+            return
+        if reset_orientation:
+            ps.reset_camera_to_home_view()
+        P = m.posed if m.posed is not None else m.V
+        if m.compare_posed is not None and m.display.compare_layout == "beside" \
+                and m.display.compare_method is not None:
+            P = np.vstack([P, m.compare_posed + self.compare_offset])
+        elif m.display.compare_method is not None and m.display.compare_layout == "beside":
+            P = np.vstack([P, P + self.compare_offset])
+        lo, hi = P.min(axis=0), P.max(axis=0)
+        cam = ps.get_view_camera_parameters()
+        W, H = self.layout.width, self.layout.height
+        position, target, up = window.framing_camera(
+            (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0, cam.get_look_dir(),
+            cam.get_up_dir(), self.layout.viewport, (W, H), ps.get_vertical_fov_degrees())
+        ps.look_at_dir(position, target, up)
 
     # ------------------------------------------------------------------ per frame
     def frame(self):
@@ -201,34 +303,49 @@ class EditorView:
         try:
             self._frame()
         except IRBFError as exc:
-            self.model.error = str(exc)
+            self.model.report_error(str(exc))
         except Exception as exc:
-            self.model.error = f"{type(exc).__name__}: {exc}"
+            self.model.report_error(f"{type(exc).__name__}: {exc}")
             log.error("error in frame: %s", traceback.format_exc())
         try:
-            self._panel()
+            panels.draw(self)
         except Exception as exc:  # a broken panel must not kill the app either
             log.error("error in panel: %s", traceback.format_exc())
-            self.model.error = f"panel: {type(exc).__name__}: {exc}"
+            self.model.report_error(f"panel: {type(exc).__name__}: {exc}")
 
     def _frame(self):
+        import polyscope as ps
         import polyscope.imgui as psim
 
         m = self.model
         self.frame_count += 1
+        if self.frame_count % 50 == 0:
+            log.debug("frame %d", self.frame_count)
+        io = psim.GetIO()
+        self.layout = window.layout(io.DisplaySize[0], io.DisplaySize[1])
         self._read_gizmos()
-        self._mouse()
+        if m.display.tool in ("brush", "density"):
+            self._brush_mouse()
+        else:
+            self.hover = None
+            self._click_mouse()
         self._keys()
-        pose_changed = m.step()
+        m.step()
+        pose_changed = self._drawn_pose != m.pose_version and m.posed is not None \
+            and self.drawn_mesh is m.V
         if pose_changed:
             self.mesh.update_vertex_positions(m.posed)
+            self._drawn_pose = m.pose_version
             if self.frame_count % 10 == 0:
                 m.update_stats()
-        if self.dragging is None:
+        if self.dragging is None and not self.painting:
             m.autosave()
         self._sync_scene(pose_changed)
+        self._draw_brush()
         if self.dragging is not None and not psim.IsMouseDown(0):
             self.end_drag()
+        if self.dragging is None and not self.painting and m.display.tool == "select":
+            ps.set_do_default_mouse_interaction(True)
 
     def _read_gizmos(self):
         m = self.model
@@ -260,32 +377,79 @@ class EditorView:
         log.info("drag ended: constraint error %.4f%% of diagonal",
                  100 * self.model.stats["constraint_error"])
 
-    def _mouse(self):
+    def over_panels(self):
+        """Whether the mouse is over the panels or an open popup (the combo lists). The fixed
+        layout says where the panels are: ImGui's WantCaptureMouse can lag behind the queued
+        events when frames are slow, and a click on the shape would be lost."""
+        import polyscope.imgui as psim
+
+        x, y = psim.GetMousePos()
+        for rx, ry, rw, rh in (self.layout.panel, self.layout.timeline):
+            if rx <= x <= rx + rw and ry <= y <= ry + rh:
+                return True
+        return psim.IsPopupOpen("", psim.ImGuiPopupFlags_AnyPopupId | psim.ImGuiPopupFlags_AnyPopupLevel)
+
+    def _pick(self):
+        """(structure name, world position, local index) under the mouse, or None."""
         import polyscope as ps
         import polyscope.imgui as psim
 
-        io = psim.GetIO()
-        if io.WantCaptureMouse or not psim.IsMouseClicked(0):
-            return
-        if not (io.KeyShift or io.KeyAlt or io.KeyCtrl):
-            return
         x, y = psim.GetMousePos()
         pick = ps.pick(screen_coords=(x, y))
         if not pick.is_hit:
+            return None
+        return pick.structure_name, np.asarray(pick.position, dtype=np.float64), int(pick.local_index)
+
+    def _click_mouse(self):
+        """Clicks with a modifier: Shift adds a handle, Alt selects one, Ctrl a sphere. The
+        click is ImGui's queued event of this frame, so a quick tap is not lost."""
+        import polyscope.imgui as psim
+
+        io = psim.GetIO()
+        if not psim.IsMouseClicked(0) or self.over_panels():
             return
-        if io.KeyShift and pick.structure_name == "shape":
-            self.add_handle_at(pick.position)
-        elif io.KeyAlt and pick.structure_name == "shape":
-            self.select_handle_at(pick.position)
-        elif io.KeyCtrl and pick.structure_name == "spheres":
-            self.model.selected_sphere = int(pick.local_index)
-            self.model.version += 1
+        if not (io.KeyShift or io.KeyAlt or io.KeyCtrl):
+            return
+        hit = self._pick()
+        log.debug("click at %s: %s", psim.GetMousePos(), None if hit is None else hit[0])
+        if hit is None:
+            return
+        name, position, index = hit
+        if io.KeyShift and name == "shape":
+            self.add_handle_at(position)
+        elif io.KeyAlt and name == "shape":
+            self.select_handle_at(position)
+        elif io.KeyCtrl and name == "spheres":
+            self.model.select_sphere(index)
+
+    def _brush_mouse(self):
+        """Brush tools: a left drag on the shape paints (Ctrl erases), the wheel over the shape
+        sizes the brush; off the shape the mouse moves the camera as usual."""
+        import polyscope as ps
+        import polyscope.imgui as psim
+
+        m = self.model
+        io = psim.GetIO()
+        self.hover = None if self.over_panels() else self._pick()
+        over = self.hover is not None and self.hover[0] == "shape"
+        if over and io.MouseWheel != 0:
+            r = float(np.clip(m.display.brush_radius * 1.15 ** io.MouseWheel, 0.002, 0.5))
+            m.set_display(brush_radius=r)
+        if not self.painting and over and psim.IsMouseClicked(0):
+            m.begin_stroke()
+            self.painting = True
+        if self.painting:
+            if over:
+                m.paint(self.hover[1], erase=io.KeyCtrl)
+            if not psim.IsMouseDown(0):
+                self.painting = False
+                m.end_stroke()
+        # the camera listens where the brush does not
+        ps.set_do_default_mouse_interaction(not (over or self.painting))
 
     def add_handle_at(self, position):
-        """Shift+click: a handle at a picked point (in the posed shape) of the region radius."""
-        m = self.model
-        rest_point = self._rest_point(position)
-        return m.add_handle(rest_point, self.region_radius * self._diag())
+        """Shift+click: a handle of the geodesic disc around a picked point (posed shape)."""
+        return self.model.add_handle_at(position)
 
     def select_handle_at(self, position):
         m = self.model
@@ -301,228 +465,95 @@ class EditorView:
         P = self.model.posed if self.model.posed is not None else self.model.V
         return int(np.argmin(np.linalg.norm(P - np.asarray(position), axis=1)))
 
-    def _rest_point(self, position):
-        # A pick lands on the posed surface: its nearest vertex's rest position is the handle's.
-        return self.model.V[self._nearest_vertex(position)]
-
     def _keys(self):
+        """Key chords through ImGui's input queue: a press is seen on the frame it happened
+        even when the key was released before the next frame."""
         import polyscope.imgui as psim
 
         io = psim.GetIO()
         if io.WantCaptureKeyboard:
             return
+        for b in KEY_BINDINGS:
+            if chord_matches(b, io.KeyCtrl, io.KeyShift, io.KeyAlt) and \
+                    psim.IsKeyPressed(getattr(psim, f"ImGuiKey_{b.key}"), False):
+                panels.try_command(self.model, self.run_action, b.action)
+                return
+
+    def run_action(self, action):
+        """What a key binding does: the model command behind it. Returns False when the
+        action does not apply (no handle selected)."""
         m = self.model
-        if io.KeyCtrl and psim.IsKeyPressed(psim.ImGuiKey_Z, False):
-            m.undo()
-        elif io.KeyCtrl and psim.IsKeyPressed(psim.ImGuiKey_Y, False):
-            m.redo()
-        elif io.KeyCtrl and psim.IsKeyPressed(psim.ImGuiKey_S, False):
-            m.save_posed(self.save_field)
-        elif psim.IsKeyPressed(psim.ImGuiKey_Delete, False) and m.selected_handle >= 0:
-            m.delete_handle(m.selected_handle)
-        elif psim.IsKeyPressed(psim.ImGuiKey_A, False) and m.selected_handle >= 0:
-            m.set_anchor(m.selected_handle, not m.handles[m.selected_handle].anchor)
-        elif psim.IsKeyPressed(psim.ImGuiKey_R, False) and not io.KeyCtrl:
-            m.reset_pose()
-
-    # ------------------------------------------------------------------ panel
-    def _try(self, fn, *args):
-        try:
-            fn(*args)
-            self.model.error = ""
-        except IRBFError as exc:
-            self.model.error = str(exc)
-
-    PANEL_WIDTH = 340
-
-    def _panel(self):
-        import polyscope.imgui as psim
-
-        io = psim.GetIO()
-        width = io.DisplaySize[0] if hasattr(io, "DisplaySize") else 1280
-        psim.SetNextWindowPos((float(width) - self.PANEL_WIDTH - 10, 10), psim.ImGuiCond_Always)
-        psim.SetNextWindowSize((self.PANEL_WIDTH, 0), psim.ImGuiCond_Always)
-        psim.Begin("irbf-editor", True)
-        try:
-            self._panel_body()
-        finally:
-            psim.End()
-
-    def _panel_body(self):
-        import polyscope.imgui as psim
-
-        m = self.model
-        psim.PushItemWidth(150)
-        if m.error:
-            psim.PushTextWrapPos(self.PANEL_WIDTH - 20)
-            psim.TextColored((1.0, 0.35, 0.3, 1.0), m.error)
-            psim.PopTextWrapPos()
-            if psim.Button("dismiss"):
-                m.error = ""
-        if m.status:
-            psim.TextUnformatted(m.status)
-        if m.restore_offer is not None:
-            psim.TextColored((1.0, 0.8, 0.3, 1.0), "An autosaved session of this mesh exists.")
-            if psim.Button("Restore it"):
-                self._try(m.restore_autosave)
-            psim.SameLine()
-            if psim.Button("Discard"):
-                m.discard_autosave()
-        if m.progress is not None:
-            fraction, stage = m.progress
-            psim.ProgressBar(float(fraction), overlay=f"{stage} {100 * fraction:.0f}%")
-
-        if psim.CollapsingHeader("File", self._open_flag(True)):
-            _, self.path_field = psim.InputText("##open", self.path_field)
-            psim.SameLine()
-            if psim.Button("Open mesh/session"):
-                path = self.path_field.strip()
-                self._try(m.load_session if path.endswith(".json") else m.open_mesh, path)
-            _, self.save_field = psim.InputText("##save", self.save_field)
-            psim.SameLine()
-            if psim.Button("Save posed (Ctrl+S)"):
-                self._try(m.save_posed, self.save_field)
-            _, self.session_field = psim.InputText("##session", self.session_field)
-            psim.SameLine()
-            if psim.Button("Save session"):
-                self._try(m.save_session, self.session_field)
-            psim.SameLine()
-            if psim.Button("Load"):
-                self._try(m.load_session, self.session_field)
-
-        if psim.CollapsingHeader("Interior distance", self._open_flag(True)):
-            names = list(DISTANCE_METHODS)
-            current = names.index(m.params.distance)
-            changed, pick = psim.Combo("distance", current, [DISTANCE_LABELS[n] for n in names])
-            if changed and pick != current:
-                self._try(m.set_distance, names[pick])
-
-        if psim.CollapsingHeader("Handles", self._open_flag(True)):
-            _, self.region_radius = psim.SliderFloat("region radius", self.region_radius,
-                                                     0.0, 0.3, "%.3f diag")
-            changed, self.allow_gizmo_scaling = psim.Checkbox("gizmos can scale",
-                                                              self.allow_gizmo_scaling)
-            if changed:
-                self._gizmo_layout = None  # recreate the gizmos with the new setting
-                self.drawn_version = -1
-            for k, h in enumerate(m.handles):
-                label = f"{h.name}: {h.vertices.size} vertices" + (" (anchor)" if h.anchor else "")
-                if psim.Selectable(label, k == m.selected_handle):
-                    m.select_handle(k)
-            k = m.selected_handle
-            if k >= 0:
-                if psim.Button("Delete"):
-                    self._try(m.delete_handle, k)
-                psim.SameLine()
-                if psim.Button("Make free" if m.handles[k].anchor else "Make anchor"):
-                    self._try(m.set_anchor, k, not m.handles[k].anchor)
-            if psim.Button("Undo"):
-                m.undo()
-            psim.SameLine()
-            if psim.Button("Redo"):
-                m.redo()
-            psim.SameLine()
-            if psim.Button("Reset pose"):
-                m.reset_pose()
-
-        if psim.CollapsingHeader("Parameters", self._open_flag(False)):
-            p = m.params
-            changed, value = psim.InputInt("centres", self.centers_field)
-            if changed:
-                self.centers_field = max(4, value)
-            psim.SameLine()
-            if psim.Button("apply") and self.centers_field != p.n_centers:
-                self._try(m.set_param, "n_centers", int(self.centers_field))
-            methods = list(SAMPLING_METHODS[:2])
-            changed, pick = psim.Combo("sampling", methods.index(p.sampling)
-                                       if p.sampling in methods else 0, methods)
-            if changed:
-                self._try(m.set_param, "sampling", methods[pick])
-            self._param_slider("max spheres", "max_spheres", int, 20, 1000)
-            self._param_slider("max overlap", "max_overlap", float, 0.0, 0.9)
-            self._param_slider("h", "h", float, 0.02, 0.5)
-            self._param_slider("rim weight (bending)", "rim_weight", float, 0.0, 1.0)
-            self._param_slider("log10 lambda", "lam", float, -12.0, -3.0, log=True)
-            self._param_slider("log10 constraint weight", "constraint_weight", float, 1.0, 7.0,
-                               log=True)
-            changed, value = psim.SliderInt("iterations per frame", m.iterations_per_frame, 1, 50)
-            if changed:
-                m.iterations_per_frame = int(value)
-
-        if psim.CollapsingHeader("Spheres: local shape and volume", self._open_flag(False)):
-            changed, self.show_spheres = psim.Checkbox("show spheres", self.show_spheres)
-            changed, self.sphere_transparency = psim.SliderFloat("transparency",
-                                                                 self.sphere_transparency, 0.05, 1.0)
-            changed, self.show_centers = psim.Checkbox("show IRBF centres", self.show_centers)
-            if m.sphere_scales is not None:
-                nb = m.sphere_scales.shape[0]
-                changed, b = psim.SliderInt("sphere", max(m.selected_sphere, 0), 0, nb - 1)
-                if changed:
-                    m.selected_sphere = int(b)
-                    m.version += 1
-                b = max(m.selected_sphere, 0)
-                s = m.sphere_scales[b]
-                changed, u = psim.SliderFloat("uniform scale", float(np.cbrt(np.prod(s))), 0.3, 3.0)
-                if changed:
-                    self._try(m.set_sphere_scale, b, np.full(3, u))
-                changed, xyz = psim.SliderFloat3("per-axis scale", tuple(float(v) for v in s), 0.3, 3.0)
-                if changed:
-                    self._try(m.set_sphere_scale, b, np.asarray(xyz))
-
-        if psim.CollapsingHeader("Stats", self._open_flag(True)):
-            st = m.stats
-            psim.TextUnformatted(f"solve {st['solve_ms']:.2f} ms ({m.iterations_per_frame} it)")
-            psim.TextUnformatted(f"evaluate {st['eval_ms']:.2f} ms")
-            psim.TextUnformatted(f"energy {st['energy']:.3e}")
-            psim.TextUnformatted(f"constraint error {100 * st['constraint_error']:.3f}% diag")
-            if m.V is not None:
-                psim.TextUnformatted(f"{m.V.shape[0]} vertices, {len(m.handles)} handles")
-
-        if psim.CollapsingHeader("Help", self._open_flag(False)):
-            for keys, what in HELP:
-                psim.TextUnformatted(f"{keys}: {what}")
-            psim.TextUnformatted("Drop a mesh file on the window to open it.")
-        psim.PopItemWidth()
-
-    def _open_flag(self, default_open):
-        import polyscope.imgui as psim
-
-        if self.expand_all:  # ImGui remembers a collapsed header: force it open
-            psim.SetNextItemOpen(True, psim.ImGuiCond_Always)
-        return psim.ImGuiTreeNodeFlags_DefaultOpen if default_open else 0
-
-    def _param_slider(self, label, name, kind, lo, hi, log=False):
-        """A slider for a document parameter: it moves freely and the parameter changes once,
-        when the slider is released (one undo step; no recomputation per tick)."""
-        import polyscope.imgui as psim
-
-        value = self._pending.get(name, getattr(self.model.params, name))
-        shown = float(np.log10(value)) if log else value
-        if kind is int:
-            changed, shown = psim.SliderInt(label, int(shown), int(lo), int(hi))
+        k = m.selected_handle
+        brush_step = {"brush_smaller": 1 / 1.25, "brush_larger": 1.25}
+        simple = {
+            "undo": m.undo, "redo": m.redo,
+            "reset_pose": m.reset_pose,
+            "frame_shape": self.frame_shape,
+            "save_posed": lambda: m.save_posed(self.fields["save"] or None),
+            "save_session": lambda: m.save_session(self.fields["session"] or None),
+            "gizmo_translate": lambda: m.set_display(gizmo_mode="translate"),
+            "gizmo_rotate": lambda: m.set_display(gizmo_mode="rotate"),
+            "gizmo_scale": lambda: m.set_display(gizmo_mode="scale"),
+            "brush_tool": lambda: m.set_display(tool="select" if m.display.tool == "brush" else "brush"),
+            "play": m.toggle_play,
+            "add_key": m.add_key,
+            "delete_key": m.delete_key,
+            "previous_frame": lambda: m.step_frame(-1),
+            "next_frame": lambda: m.step_frame(+1),
+            "previous_key": lambda: m.jump_key(-1),
+            "next_key": lambda: m.jump_key(+1),
+            "cancel": self.cancel,
+            "select_part": self.select_part_under_cursor,
+        }
+        per_handle = {"toggle_anchor": lambda: m.set_anchor(k, not m.handles[k].anchor),
+                      "delete_handle": lambda: m.delete_handle(k),
+                      "mirror_handle": lambda: m.mirror_handle(k),
+                      "grow_region": lambda: m.grow_handle(k),
+                      "shrink_region": lambda: m.shrink_handle(k)}
+        if action in simple:
+            simple[action]()
+        elif action in brush_step:
+            m.set_display(brush_radius=float(np.clip(m.display.brush_radius * brush_step[action], 0.002, 0.5)))
+        elif action in per_handle:
+            if k < 0:
+                m.note("select a handle first (Alt+click, or the list)")
+                return False
+            per_handle[action]()
         else:
-            changed, shown = psim.SliderFloat(label, float(shown), float(lo), float(hi))
-        if changed:
-            self._pending[name] = kind(10.0 ** shown) if log else kind(shown)
-        if psim.IsItemDeactivatedAfterEdit() and name in self._pending:
-            self._try(self.model.set_param, name, self._pending.pop(name))
+            return False
+        return True
+
+    def cancel(self):
+        m = self.model
+        if m.pending_save is not None:
+            m.cancel_save()
+        elif m.display.tool != "select":
+            m.set_display(tool="select")
+        elif m.playing:
+            m.stop()
+
+    def select_part_under_cursor(self):
+        """L: a handle of the whole part under the mouse."""
+        hit = self._pick()
+        if hit is None or hit[0] != "shape":
+            self.model.note("point at the shape and press L to take the part under the cursor")
+            return
+        self.model.add_part_handle(hit[1])
 
     def files_dropped(self, paths):
         if paths:
-            path = str(paths[0])
-            self._try(self.model.load_session if path.endswith(".json") else self.model.open_mesh, path)
+            panels.try_command(self.model, self.model.open_path, str(paths[0]))
 
 
 def setup_logging():
-    from irbf_core.cache import cache_dir
-
     handlers = [logging.StreamHandler(sys.stderr)]
     try:
         cache_dir().mkdir(parents=True, exist_ok=True)
         handlers.append(logging.FileHandler(cache_dir() / "editor.log"))
     except OSError:
         pass
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s %(message)s",
+    level = logging.DEBUG if os.environ.get("IRBF_EDITOR_DEBUG") else logging.INFO
+    logging.basicConfig(level=level, format="%(asctime)s %(name)s %(levelname)s %(message)s",
                         handlers=handlers)
 
 
@@ -538,41 +569,49 @@ def build(argv=None, backend=None):
                     help="which demo to open without a path (fork: two nearly touching prongs)")
     ap.add_argument("--distance", choices=sorted(DISTANCE_METHODS), default=None)
     ap.add_argument("--no-cache", action="store_true")
+    ap.add_argument("--no-warm", action="store_true",
+                    help="do not precompute the other distance methods in the background")
+    ap.add_argument("--max-fps", type=int, default=None,
+                    help="cap the frame rate (saves power on a laptop)")
     args = ap.parse_args(argv)
     from irbf_core import IRBFParams
 
     params = IRBFParams()
     if args.distance:
         params.distance = args.distance
-    model = EditorModel(params=params, cache=not args.no_cache, background=True)
+    model = EditorModel(params=params, cache=not args.no_cache, background=True,
+                        warm_others=not args.no_warm and backend is None)
     if ps.is_initialized():
         ps.remove_all_structures()
         ps.remove_all_transformation_gizmos()
-    elif backend is None:
-        ps.init()
     else:
-        ps.set_allow_headless_backends(True)
-        ps.init(backend)
+        ps.set_use_prefs_file(False)  # no .polyscope.ini / imgui.ini in the working folder
+        ps.set_window_size(*window.initial_window_size(window.screen_size(),
+                                                       window.load_window_prefs()))
+        if backend is None:
+            ps.init()
+        else:
+            ps.set_allow_headless_backends(True)
+            ps.init(backend)
     ps.set_program_name("irbf-editor")
+    if args.max_fps:
+        ps.set_max_fps(int(args.max_fps))
+    ps.set_build_default_gui_panels(False)
     ps.set_ground_plane_mode("shadow_only")
     view = EditorView(model)
     path = args.path or str(demo_mesh_path("creature" if args.demo == "creature" else "tuning_fork"))
     if not args.path:
         ps.set_up_dir("z_up")
         ps.set_front_dir("neg_y_front")
-    view.path_field = path
+    view.fields["open"] = path
     try:
-        if path.endswith(".json"):
-            model.load_session(path)
-        else:
-            model.open_mesh(path)
+        model.open_path(path)
+        model.note("Shift+click on the surface to add a handle")
     except IRBFError as exc:
-        model.error = str(exc)
+        model.report_error(str(exc))
     ps.set_open_imgui_window_for_user_callback(False)
     ps.set_user_callback(view.frame)
     ps.set_files_dropped_callback(view.files_dropped)
-    if not model.error:
-        model.status = "Shift+click on the surface to add a handle"
     return view
 
 
@@ -596,7 +635,9 @@ def main(argv=None):
 
     atexit.register(view.model.autosave, True)  # also when the window is closed
     ps.show()
+    window.save_window_prefs(ps.get_window_size())
     view.model.autosave(force=True)
+    view.model.shutdown()
     return 0
 
 

@@ -5,6 +5,7 @@ import pytest
 
 from irbf_core import save_mesh
 from irbf_core.shapes import tuning_fork
+from irbf_editor import panels
 
 ps = pytest.importorskip("polyscope")
 
@@ -76,7 +77,7 @@ def test_drag_moves_the_mesh_and_the_picture(view):
 def test_distance_switch_keeps_the_pose(view):
     k = drag_left_prong(view)
     m = view.model
-    view._try(m.set_distance, "fmm")  # what the combo box calls
+    panels.try_command(m, m.set_distance, "fmm")  # what the combo box calls
     m.wait()
     ticks(40)
     tip = m.handles[k].vertices
@@ -94,17 +95,16 @@ def test_an_exception_in_a_frame_is_shown_and_the_app_goes_on(view, monkeypatch)
     ps.frame_tick()
     assert "boom" in m.error
     monkeypatch.undo()
-    m.error = ""
+    m.dismiss_error()
     drag_left_prong(view, dx=0.2)
     assert not m.error
 
 
 def test_spheres_and_centres_are_drawn(view):
-    view.show_spheres = True
-    view.show_centers = True
+    view.model.set_display(show_spheres=True, show_centers=True)
     ticks(2)
     assert ps.has_point_cloud("spheres") and ps.has_point_cloud("centers")
-    view.show_spheres = False
+    view.model.set_display(show_spheres=False)
     ticks(1)
     assert not ps.has_point_cloud("spheres")
 
@@ -123,21 +123,108 @@ def test_dropped_file_opens_and_bad_one_keeps_scene(view, tmp_path):
     assert "bad.stl" in view.model.error and view.model.V.shape == V.shape
 
 
-def test_gizmo_scaling_is_an_option(view):
+def test_gizmo_modes_translate_rotate_scale(view):
     drag_left_prong(view, dx=0.1)
     gizmo = next(iter(view.gizmos.values()))[0]
-    assert not gizmo.get_allow_scaling()
-    view.allow_gizmo_scaling = True
-    view._gizmo_layout = None
-    view.drawn_version = -1
+    assert gizmo.get_allow_translation() and not gizmo.get_allow_scaling()
+    view.run_action("gizmo_scale")  # the R key
     ticks(2)
-    assert next(iter(view.gizmos.values()))[0].get_allow_scaling()
+    gizmo = next(iter(view.gizmos.values()))[0]
+    assert gizmo.get_allow_scaling() and not gizmo.get_allow_translation()
+    view.run_action("gizmo_rotate")  # the E key
+    ticks(2)
+    gizmo = next(iter(view.gizmos.values()))[0]
+    assert gizmo.get_allow_rotation() and not gizmo.get_allow_scaling()
 
 
 def test_every_panel_section_draws_without_error(view):
     drag_left_prong(view, dx=0.1)
     view.expand_all = True
-    view.show_spheres = True
+    view.model.set_display(show_spheres=True, show_distortion=True)
     ticks(5)
     assert not view.model.error
     ps.screenshot_to_buffer(include_UI=True)
+
+
+def test_the_camera_frames_the_shape_in_the_space_the_panels_leave(view):
+    m = view.model
+    V = m.V
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2] - 10 * V[:, 0])], 0.1)
+    T = np.eye(4)
+    T[0, 3] = -0.8  # drag the prong far to the left, towards the panel
+    m.set_handle_transform(k, T, record=True)
+    ticks(40)
+    view.run_action("frame_shape")  # the F key
+    ticks(2)
+    img = ps.screenshot_to_buffer(transparent_bg=False).astype(int)
+    x, y, w, h = view.layout.viewport
+    shape = np.abs(img[..., :3] - img[2, -3, :3]).sum(axis=2) > 40
+    ys, xs = np.nonzero(shape)
+    assert xs.min() >= view.layout.panel[0] + view.layout.panel[2]  # nothing behind the panel
+    assert ys.max() <= y + h  # nor behind the timeline
+    assert abs(0.5 * (xs.min() + xs.max()) - (x + w / 2)) < 0.1 * w
+
+
+def test_key_actions_run_their_commands(view):
+    m = view.model
+    V = m.V
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2])], 0.1)
+    assert view.run_action("toggle_anchor") and m.handles[k].anchor  # P
+    view.run_action("toggle_anchor")
+    view.run_action("add_key")  # I
+    m.set_handle_fields(k, [0, 0.2, 0], [0, 0, 0], [1, 1, 1])
+    m.set_time(1.0)
+    m.set_handle_fields(k, [0, 0.2, 0], [0, 0, 0], [1, 1, 1])
+    view.run_action("add_key")
+    assert len(m.doc.keys) == 2
+    view.run_action("previous_key")  # Down
+    assert m.doc.time == 0.0
+    view.run_action("play")  # Space
+    assert m.playing
+    ticks(3)
+    view.run_action("cancel")  # Esc stops
+    assert not m.playing
+    view.run_action("reset_pose")  # Alt+R
+    assert np.allclose(m.handles[k].transform, np.eye(4)) and m.status == "pose reset"
+    view.run_action("grow_region")  # Ctrl+=
+    assert "grown" in m.status
+    m.select_handle(-1)
+    assert not view.run_action("delete_handle") and "select a handle" in m.status
+
+
+def test_brush_and_comparison_are_drawn(view):
+    m = view.model
+    V = m.V
+    import polyscope.imgui as psim
+
+    m.set_display(tool="brush")
+    x, y, w, h = view.layout.viewport
+    psim.GetIO().AddMousePosEvent(float(x + w / 2), float(y + h / 2))  # over the fork's middle
+    ticks(2)
+    assert view.hover is not None and view.hover[0] == "shape"
+    cx, cy, r = view.brush_circle()
+    assert (cx, cy) == (x + w / 2, y + h / 2) and 3 < r < 0.2 * h  # 0.04 of the diagonal
+    m.set_display(brush_radius=0.08)
+    assert np.isclose(view.brush_circle()[2], 2 * r)
+    m.set_display(tool="select")
+    ticks(1)
+    assert view.brush_circle() is None
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2])], 0.1)
+    T = np.eye(4)
+    T[1, 3] = 0.3
+    m.set_handle_transform(k, T, record=True)
+    view.set_compare("fmm")
+    m.wait()
+    ticks(20)
+    assert ps.has_surface_mesh("compare")
+    offset = np.asarray(view.compare_offset)
+    assert np.linalg.norm(offset) > 0.4  # beside, not on top
+    view.set_compare("fmm", "ghost")
+    ticks(5)
+    assert ps.has_surface_mesh("compare")
+    view.set_compare(None)
+    ticks(2)
+    assert not ps.has_surface_mesh("compare")
