@@ -79,8 +79,60 @@ class SolverData:
         return self.G.shape[1]
 
 
+@dataclass
+class RigiditySystem:
+    """The part of the global matrix that does not depend on the handles (:func:`rigidity_system`):
+    built once per basis and weights, shared by every handle set.
+
+    Attributes
+    ----------
+    G : (E nb, K) float64 array
+    weights : (nb, E) float64 array
+    GtW : (K, E nb) float64 array
+    H : (K, K) float64 array
+        ``G^T diag(w) G + Q_free + lambda (on the RBF rows) + a tiny affine gauge``.
+    Q_free : (K, K) float64 array or None
+    lam : float
+    """
+
+    G: np.ndarray
+    weights: np.ndarray
+    GtW: np.ndarray
+    H: np.ndarray
+    Q_free: np.ndarray
+    lam: float
+
+
+def rigidity_system(G, weights, lam, free_rows=None, free_weights=None):
+    """The handle-independent part of the global step (see :func:`solver_precompute` for the
+    arguments). Its products over every sphere (``G^T W G`` is K x 3 nb times 3 nb x K) are the
+    bulk of a factorisation's cost, so a new handle set reuses it."""
+    if not lam > 0:
+        raise IRBFError("lambda must be positive: without it translation is represented twice "
+                        "(t and equal a_j) and the system is singular")
+    G = np.ascontiguousarray(G, dtype=np.float64)
+    K = G.shape[1]
+    weights = np.asarray(weights, dtype=np.float64)
+    nb, n_edges = weights.shape
+    if G.shape[0] != nb * n_edges:
+        raise IRBFError(f"{G.shape[0]} edge rows for {nb} spheres of {n_edges} edges")
+    w = np.ascontiguousarray(weights).reshape(-1)
+    GtW = (G * w[:, None]).T.copy()
+    affine = np.zeros(K)
+    affine[:AFFINE_ROWS] = 1.0
+    H = GtW @ G
+    Q_free = None
+    if free_rows is not None and len(free_rows):
+        D = np.asarray(free_rows, dtype=np.float64).reshape(-1, K)
+        Q_free = (D * np.asarray(free_weights, dtype=np.float64).reshape(-1)[:, None]).T @ D
+        H += Q_free
+    H[np.diag_indices(K)] += lam * (1.0 - affine) + AFFINE_GAUGE * affine
+    return RigiditySystem(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, H=H, Q_free=Q_free,
+                          lam=float(lam))
+
+
 def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", max_hard=None,
-                      free_rows=None, free_weights=None):
+                      free_rows=None, free_weights=None, system=None):
     """Build and factor the global step.
 
     Parameters
@@ -97,7 +149,8 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
         Soft constraint weight ``c`` (the term is ``c / n_c * sum ||B X - q||^2``).
     mode : {"auto", "soft", "hard"}
         ``hard`` meets the constraints exactly through a KKT system (needs fewer constrained
-        points than unknowns per coordinate); ``auto`` uses hard when ``nc <= max_hard``.
+        points than unknowns per coordinate); ``auto`` uses hard when ``nc <= max_hard`` and the
+        points are independent for the basis, soft otherwise.
     max_hard : int or None
         Largest constraint count for which ``auto`` picks hard; default ``(K - 4) // 4``.
     free_rows : (nl, K) float64 array or None
@@ -106,6 +159,9 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
         only adds to the constant matrix: nothing per iteration.
     free_weights : (nl,) float64 array or None
         Its weights v.
+    system : RigiditySystem or None
+        :func:`rigidity_system` of the same G, weights, lam and free term, when the caller keeps
+        one (then those arguments are not read again).
 
     Returns
     -------
@@ -113,44 +169,31 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     """
     if mode not in CONSTRAINT_MODES:
         raise IRBFError(f"unknown constraint mode '{mode}' (use one of: {', '.join(CONSTRAINT_MODES)})")
-    if not lam > 0:
-        raise IRBFError("lambda must be positive: without it translation is represented twice "
-                        "(t and equal a_j) and the system is singular")
-    G = np.ascontiguousarray(G, dtype=np.float64)
-    B = np.ascontiguousarray(B, dtype=np.float64).reshape(-1, G.shape[1])
+    if system is None:
+        system = rigidity_system(G, weights, lam, free_rows, free_weights)
+    G, GtW, Q_free, w = system.G, system.GtW, system.Q_free, system.weights
+    nb, n_edges = w.shape
     K = G.shape[1]
+    B = np.ascontiguousarray(B, dtype=np.float64).reshape(-1, K)
     nc = B.shape[0]
-    weights = np.asarray(weights, dtype=np.float64)
-    nb, n_edges = weights.shape
-    if G.shape[0] != nb * n_edges:
-        raise IRBFError(f"{G.shape[0]} edge rows for {nb} spheres of {n_edges} edges")
-    w = np.ascontiguousarray(weights).reshape(-1)
-    GtW = (G * w[:, None]).T.copy()
-    affine = np.zeros(K)
-    affine[:AFFINE_ROWS] = 1.0
-    H = GtW @ G
-    Q_free = None
-    if free_rows is not None and len(free_rows):
-        D = np.asarray(free_rows, dtype=np.float64).reshape(-1, K)
-        Q_free = (D * np.asarray(free_weights, dtype=np.float64).reshape(-1)[:, None]).T @ D
-        H += Q_free
-    H[np.diag_indices(K)] += lam * (1.0 - affine) + AFFINE_GAUGE * affine
+    H = system.H.copy()
     if max_hard is None:
         max_hard = max((K - AFFINE_ROWS) // 4, 1)
-    if mode == "auto":
+    auto = mode == "auto"
+    if auto:
         mode = "hard" if 0 < nc <= max_hard else "soft"
+    factor = None
     if mode == "hard":
         if nc > K - AFFINE_ROWS:
             raise IRBFError(f"{nc} constrained points are too many for hard constraints with "
                             f"{K - AFFINE_ROWS} centres; use soft constraints")
-        KKT = np.zeros((K + nc, K + nc))
-        KKT[:K, :K] = H
-        KKT[:K, K:] = B.T
-        KKT[K:, :K] = B
-        factor = scipy.linalg.lu_factor(KKT, check_finite=False)
-        if not np.all(np.isfinite(factor[0])) or np.min(np.abs(np.diag(factor[0]))) < 1e-14 * np.abs(factor[0]).max():
-            raise IRBFError("hard constraints are dependent (coinciding points?); use soft constraints")
-    else:
+        factor = _hard_factor(H, B)
+        if factor is None:
+            if not auto:
+                raise IRBFError("hard constraints are dependent (coinciding points?); use soft "
+                                "constraints")
+            mode = "soft"  # points too close for the basis to tell apart: meet them softly
+    if mode == "soft":
         if nc:
             H += (constraint_weight / nc) * (B.T @ B)
         try:
@@ -160,11 +203,25 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     H_inv = None
     if mode == "soft":
         H_inv = scipy.linalg.cho_solve(factor, np.eye(K), check_finite=False)
-    return SolverData(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, B=B, mode=mode, lam=float(lam),
+    return SolverData(G=G, weights=w, GtW=GtW, B=B, mode=mode, lam=system.lam,
                       constraint_weight=float(constraint_weight), factor=factor,
                       rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
                       rest_points=B[:, :3].copy(),
                       BtB=B.T @ B, H_inv=H_inv, Q_free=Q_free)
+
+
+def _hard_factor(H, B):
+    """LU factors of the KKT matrix [[H, B^T], [B, 0]], or None when B's rows are dependent."""
+    K, nc = H.shape[0], B.shape[0]
+    KKT = np.zeros((K + nc, K + nc))
+    KKT[:K, :K] = H
+    KKT[:K, K:] = B.T
+    KKT[K:, :K] = B
+    factor = scipy.linalg.lu_factor(KKT, check_finite=False)
+    pivots = np.abs(np.diag(factor[0]))
+    if not np.all(np.isfinite(factor[0])) or pivots.min() < 1e-14 * np.abs(factor[0]).max():
+        return None
+    return factor
 
 
 def fit_rotations(deformed, targets, weights):
@@ -328,7 +385,7 @@ def _free_energy(data, Y):
 def _local(data, targets, soft, Y, quaternions):
     """Local step at displacement Y: rotated targets (E nb, 3) for the right-hand side, and the
     energy of Y with those (optimal) rotations."""
-    GY = (data.G @ Y.astype(np.float32)).reshape(data.weights.shape + (3,))
+    GY = (data.G @ Y).reshape(data.weights.shape + (3,))
     rotated, e = local_step(GY, data.rest_edges, targets, data.weights, quaternions)
     a = Y[AFFINE_ROWS:].ravel()
     e += data.lam * float(a @ a) + soft.energy(Y) + _free_energy(data, Y)
@@ -419,19 +476,17 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     soft = _SoftTerm(data, Q)
     rhs0 = soft.rhs(data.K)
     # Displacement form X = X_id + Y: the rest edges G X_id are kept exactly, and the
-    # iterations only multiply displacements. Those are rounded to float32 before the float64
-    # products (a remnant of float32 copies of G); dropping the rounding is faster but moves
-    # the fork's FMM leak from 2.1% to 2.2%, a change of behaviour for a commit of its own.
+    # iterations only multiply displacements.
     Y = np.array(X0, dtype=np.float64, copy=True)
     Y[:3, :3] -= np.eye(3)
     if seed_rotations and iterations > 0:
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
-        Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3).astype(np.float32) + rhs0, Q)
+        Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3) + rhs0, Q)
     rotated, e = _local(data, targets, soft, Y, quaternions)
     history = AndersonHistory(anderson)
     for _ in range(int(iterations)):
-        g = _global_step(data, data.GtW @ rotated.astype(np.float32) + rhs0, Q).reshape(-1)
+        g = _global_step(data, data.GtW @ rotated + rhs0, Q).reshape(-1)
         Y_acc = history.extrapolate(g, g - Y.reshape(-1))
         accepted = False
         if Y_acc is not None:

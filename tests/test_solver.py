@@ -106,6 +106,26 @@ def test_too_many_hard_constraints_is_a_clear_error(capsule_deformer, capsule_me
         d.solve(1)
 
 
+def test_auto_mode_meets_dependent_points_softly(capsule_deformer, capsule_mesh):
+    # A constrained point given twice (a seam's duplicate vertex, two handles on one vertex):
+    # no KKT system exists. Hard mode says so; auto mode (the editor's) meets the points
+    # softly instead of failing the frame.
+    from irbf_core.solver import solver_precompute
+
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V, 0.02)
+    d.set_handles([Handle(bottom[:3]), Handle(top[:3], transform(t=(0.2, 0, 0)))])
+    data = d._solver_data()
+    assert data.mode == "hard"
+    B = np.vstack([data.B, data.B[:1]])
+    with pytest.raises(IRBFError, match="dependent"):
+        solver_precompute(data.G, data.weights, B, data.lam, mode="hard")
+    soft = solver_precompute(data.G, data.weights, B, data.lam, mode="auto")
+    assert soft.mode == "soft"
+    assert np.all(np.isfinite(soft.H_inv))
+
+
 def test_moving_handles_does_not_refactor(capsule_deformer, capsule_mesh):
     V, F = capsule_mesh
     d = fresh(capsule_deformer)
