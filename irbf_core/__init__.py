@@ -8,7 +8,7 @@ what a change of each invalidates. No GUI imports here.
 """
 from .animation import Animation, bake, load_keys_json
 from .cache import cache_dir
-from .deformer import Deformer, warm_cache
+from .deformer import Deformer, warm_cache, warm_kernels
 from .distances import DISTANCE_LABELS, DISTANCE_METHODS
 from .errors import Cancelled, IRBFError
 from .export import (frame_path, is_sequence_pattern, read_glb_animation, write_glb,
@@ -28,7 +28,7 @@ from .version import __version__
 
 __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_mesh",
            "save_mesh", "load_pose_json", "save_pose_json", "load_sel_def", "atomic_write",
-           "cache_dir", "mesh_hash", "warm_cache", "DISTANCE_METHODS", "DISTANCE_LABELS",
+           "cache_dir", "mesh_hash", "warm_cache", "warm_kernels", "DISTANCE_METHODS", "DISTANCE_LABELS",
            "SAMPLING_METHODS", "VertexStretch", "creature", "tuning_fork",
            "SurfaceGraph", "default_region_radius", "geodesic_disc", "grow_region", "shrink_region",
            "part_at", "detect_symmetry", "mirror_map", "mirror_plane", "mirror_region",

@@ -24,7 +24,7 @@ import numpy as np
 
 from .basis import AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients
 from .errors import IRBFError
-from .handles import check_handles
+from .handles import Handle, check_handles
 from .mesh_io import validate_mesh
 from .params import STAGES, IRBFParams, invalidated_stage
 from .precompute import CHUNK, precompute_cached
@@ -34,7 +34,8 @@ from .proxy import display_positions
 from .rigidity import octahedron_weights
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
 from .solver import (energy, group_constraint_terms, group_moments, group_targets,
-                     solver_precompute, solver_solve)
+                     rigidity_system, solver_precompute, solver_solve)
+from .threads import single_threaded
 
 
 class Deformer:
@@ -98,20 +99,23 @@ class Deformer:
             self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
             self._bending_weights = bending.reshape(-1)
         if first <= STAGES.index("solver"):
+            self._system = None  # the handle-independent part of the global matrix
             self._solver = None
 
     def _solver_data(self):
         """The factored global step for the current handle set and settings (built on use)."""
         if self._solver is None:
             t = time.perf_counter()
-            ids = self._constrained if self._constrained is not None else np.zeros(0, np.int64)
-            B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
             p = self.params
-            self._solver = solver_precompute(self.basis.G, self.weights, B, p.lam,
-                                             p.constraint_weight, p.constraint_mode,
-                                             free_rows=self.basis.bending_rows,
-                                             free_weights=self._bending_weights)
-            self._moments = group_moments(self._solver, self._groups)
+            with single_threaded():
+                if self._system is None:
+                    self._system = rigidity_system(self.basis.G, self.weights, p.lam,
+                                                   self.basis.bending_rows, self._bending_weights)
+                ids = self._constrained if self._constrained is not None else np.zeros(0, np.int64)
+                B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
+                self._solver = solver_precompute(None, None, B, p.lam, p.constraint_weight,
+                                                 p.constraint_mode, system=self._system)
+                self._moments = group_moments(self._solver, self._groups)
             self.timings["factor"] = time.perf_counter() - t
         return self._solver
 
@@ -291,11 +295,12 @@ class Deformer:
         iterations = self.params.iterations if iterations is None else iterations
         t = time.perf_counter()
         cold = self._cold and len(self.handles) > 0
-        if cold:
-            self._quaternions = self._seed_quaternions()
-        self.X = solver_solve(data, self._edge_targets, self._constraint_targets(), self.X,
-                              iterations, quaternions=self._quaternions, energies=energies,
-                              seed_rotations=cold or self._seeded)
+        with single_threaded():
+            if cold:
+                self._quaternions = self._seed_quaternions()
+            self.X = solver_solve(data, self._edge_targets, self._constraint_targets(), self.X,
+                                  iterations, quaternions=self._quaternions, energies=energies,
+                                  seed_rotations=cold or self._seeded)
         self._cold = self._cold and iterations == 0
         self._seeded = self._seeded and iterations == 0
         self.timings["solve"] = time.perf_counter() - t
@@ -358,7 +363,8 @@ class Deformer:
         X = self.X * self.frame.scale
         X[3] += self.frame.center
         if self.proxy is None:
-            return (X.T.astype(np.float32) @ self.basis.display_T).T
+            with single_threaded():
+                return (X.T.astype(np.float32) @ self.basis.display_T).T
         if self._Vn32 is None:
             self._Vn32 = self.Vn.astype(np.float32)
         # The frame change is in X; the proxies' offsets stay in the unit frame, which is
@@ -408,3 +414,25 @@ def warm_cache(V, F, params=None, cache=True, progress=None, density=None):
     V, F = validate_mesh(V, F)
     params = (params or IRBFParams()).check()
     return precompute_cached(V, F, params, progress, density, cache).cache_hit
+
+
+def warm_kernels():
+    """Compile (or load from numba's on-disk cache) the compiled kernels a frame uses: the local
+    step's rotations and the proxy display, on tiny inputs of the types a frame passes. Call it
+    while something else waits anyway (the precomputation), so that the first drag runs at
+    full speed instead of compiling for seconds. Returns the seconds it took."""
+    from .proxy import Proxy, display_positions
+    from .rotations import fit_rotations_warm, local_step
+
+    t = time.perf_counter()
+    rng = np.random.default_rng(0)
+    edges = rng.normal(size=(2, 3, 3))
+    q = identity_quaternions(2)
+    local_step(edges, edges, edges, np.ones((2, 3)), q)
+    fit_rotations_warm(edges, q)
+    matrices_to_quaternions(np.tile(np.eye(3), (2, 1, 1)))
+    points = rng.normal(size=(4, 3)).astype(np.float32)
+    proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
+    display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),
+                      np.zeros((2, 3)))
+    return time.perf_counter() - t

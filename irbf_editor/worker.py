@@ -105,8 +105,11 @@ class Precomputer:
             return not job.cancel_event.is_set()
 
         def build():
-            from irbf_core import Deformer
+            from irbf_core import Deformer, warm_kernels
 
+            # The frame's compiled kernels are made ready while the user waits for the
+            # precomputation anyway: the first drag then poses within a frame.
+            warm_kernels()
             return Deformer(V, F, params, progress=report, density=density, cache=cache)
 
         if self._executor is None:
@@ -152,11 +155,24 @@ class Precomputer:
 
 # ---------------------------------------------------------------------- the warming process
 def _lower_priority(niceness):
-    """Initializer of the warming process: run at low priority."""
+    """Initializer of the warming process: run at low priority, and end with the editor (a
+    worker whose editor was killed, or never shut it down, would otherwise keep a core)."""
+    import threading
+    import time
+
     try:
         os.nice(niceness)
     except (AttributeError, OSError):  # no os.nice on this platform: run as is
         pass
+    parent = os.getppid()
+
+    def watch():
+        while True:
+            time.sleep(2.0)
+            if os.getppid() != parent:
+                os._exit(0)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _warm(V, F, params_dict, density, cache):

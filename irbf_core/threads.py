@@ -1,0 +1,45 @@
+"""Thread use: the per-frame work runs on one thread, the precomputation on all of them.
+
+The per-frame products are small (a few hundred by a few thousand). With more BLAS threads than
+free cores they do not speed up; they wait: OpenBLAS workers spin for the cores a busy
+neighbour (another program, or the editor's own background precomputation) holds, and a
+140 x 140 Cholesky factorisation took 200 ms instead of 0.26 ms beside one busy process. So
+everything a frame does (a new handle set's factorisation, the iterations, the display) runs
+inside :func:`single_threaded`: BLAS limited to the calling thread (threadpoolctl) and numba's
+parallel kernels to one thread, which also keeps the two thread pools from fighting.
+"""
+from __future__ import annotations
+
+import contextlib
+
+_controller = None
+
+
+def _blas():
+    global _controller
+    if _controller is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # without threadpoolctl the limits are not applied
+            _controller = False
+        else:
+            _controller = ThreadpoolController()
+    return _controller
+
+
+@contextlib.contextmanager
+def single_threaded():
+    """Run the enclosed per-frame work on the calling thread only (BLAS and numba)."""
+    import numba
+
+    controller = _blas()
+    previous = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        if controller:
+            with controller.limit(limits=1, user_api="blas"):
+                yield
+        else:
+            yield
+    finally:
+        numba.set_num_threads(previous)
