@@ -37,6 +37,10 @@ SHRINK_ITERATIONS = 30
 #: noise (a bump, a crease of the triangulation), not the shape's thickness: it stops growing
 #: smaller there (Ma et al.'s separation-angle criterion).
 MIN_SEPARATION_DEGREES = 25.0
+#: Ball centres closer than about this fraction of their radius share one nearest-point query.
+MERGE_TOLERANCE = 0.01
+#: Largest surface (in triangles) whose medial balls are computed on the mesh itself.
+MEDIAL_FACES = 200_000
 #: A ball "touches" a sample within this fraction of its radius (for the local thickness).
 TOUCH_TOLERANCE = 0.1
 #: A sample within this fraction of a sphere's radius beyond its surface is covered by it:
@@ -209,7 +213,7 @@ def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
         if active.size == 0:
             break
         c = P[active] + r[active, None] * inward[active]
-        d2, _, q = tree.squared_distance(V, F, c)
+        d2, q = _nearest(tree, V, F, c, r[active], MERGE_TOLERANCE)
         converged = np.sqrt(d2) >= r[active] * (1.0 - 1e-3)
         pq = q - P[active]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -225,11 +229,31 @@ def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
         touch[active[go]] = q[go]
         active = active[go]
     C = P + r[:, None] * inward
-    d2, _, _ = tree.squared_distance(V, F, C)
+    d2, _ = _nearest(tree, V, F, C, r, MERGE_TOLERANCE)
     valid = (r < start) & winding_number_inside(V, F, C)
     radii = np.where(valid, np.minimum(r, np.sqrt(d2)), 0.0)
     return MedialSamples(points=P, centers=C, radii=radii,
                          thickness=local_thickness(P, C, radii, touch))
+
+
+def _nearest(tree, V, F, points, radii, tolerance):
+    """Squared distances (k,) and nearest surface points (k, 3) of ball centres ``points``
+    with radii ``radii`` (k,), one query per cell of about ``tolerance`` times the radius: the
+    balls of a round part all shrink towards its centre, and each query from there visits
+    every triangle of the part. A centre that is not its cell's representative gets a lower
+    bound of its distance (the representative's, less their offset) and the representative's
+    nearest point, a point of the surface: the shrinking stays exact in kind."""
+    scale = tolerance * np.exp2(np.floor(np.log2(np.maximum(radii, 1e-300))))
+    key = np.column_stack([np.floor(points / scale[:, None]), np.log2(scale)]).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    d2, _, q = tree.squared_distance(V, F, points[first])
+    inverse = inverse.reshape(-1)
+    shared = np.flatnonzero(first[inverse] != np.arange(points.shape[0]))
+    d2, q = d2[inverse], q[inverse]
+    if shared.size:
+        offset = np.linalg.norm(points[shared] - points[first[inverse[shared]]], axis=1)
+        d2[shared] = np.maximum(np.sqrt(d2[shared]) - offset, 0.0) ** 2
+    return d2, q
 
 
 def local_thickness(points, centers, radii, touch, k=16):
@@ -362,7 +386,7 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
     if grid.is_shell:
         return _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres,
                               coverage, samples, seed)
-    medial = medial_samples(V, F, samples, seed)
+    medial = medial_samples(*_medial_surface(V, F), samples, seed)
     start = None
     if method == "skeleton":
         ijk = _skeleton_voxels(grid)
@@ -377,6 +401,18 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
     # The rule, exactly: radius = radius_factor x the centre's distance to the surface.
     radii = radius_factor * unsigned_distance(V, F, spheres.centers)
     return Spheres(spheres.centers, radii)
+
+
+def _medial_surface(V, F):
+    """The surface whose medial balls place the spheres: the mesh itself, or a quadric-decimated
+    copy of :data:`MEDIAL_FACES` triangles when it has more. Nearest-point queries from deep
+    inside a round part visit most of its triangles; spheres are sized to parts, not to
+    triangles, and their radii are measured on the mesh itself afterwards."""
+    if F.shape[0] <= MEDIAL_FACES:
+        return V, F
+    from .shapes import decimate
+
+    return decimate(V, F, MEDIAL_FACES)
 
 
 def _deepest_voxel(grid, V, F, radius_factor):
