@@ -473,14 +473,17 @@ def route_through_spheres(values, centers, domain, spheres, V, F):
     P = domain.usable_centers()
     vb, vi, vlen = sphere_contacts(C, medial, P, V, F)              # spheres <-> voxels
     cb, ci, clen = sphere_contacts(C, medial, centers, V, F)        # spheres <-> IRBF centres
-    # Overlapping medial balls: the segment between their centres lies in their union.
+    # Spheres joined when their medial balls, grown by ROUTE_REACH, meet and the segment
+    # between their centres crosses no triangle (overlapping balls always qualify).
     from scipy.spatial import cKDTree
 
-    pairs = cKDTree(C).query_pairs(2.0 * float(medial.max()) + 1e-12, output_type="ndarray")
+    pairs = cKDTree(C).query_pairs(2.0 * ROUTE_REACH * float(medial.max()) + 1e-12, output_type="ndarray")
     if pairs.size:
         gap = np.linalg.norm(C[pairs[:, 0]] - C[pairs[:, 1]], axis=1)
-        pairs, gap = pairs[gap <= medial[pairs[:, 0]] + medial[pairs[:, 1]]], \
-            gap[gap <= medial[pairs[:, 0]] + medial[pairs[:, 1]]]
+        near = gap <= ROUTE_REACH * (medial[pairs[:, 0]] + medial[pairs[:, 1]])
+        pairs, gap = pairs[near], gap[near]
+        clear = segments_clear(V, F, C[pairs[:, 0]], C[pairs[:, 1]])
+        pairs, gap = pairs[clear], gap[clear]
     else:
         gap = np.zeros(0)
     # Graph of the spheres plus one source node (index nb) whose edges carry each centre's
