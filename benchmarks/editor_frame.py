@@ -1,62 +1,119 @@
-"""The editor's per-frame work without rendering: ``EditorModel.step`` during a drag.
+"""The editor's per-frame work without rendering, through the public API as the editor drives it,
+beside libigl's ARAP measured in the same run.
 
-    python benchmarks/editor_frame.py [--mesh armadillo.obj] [--frames 60] [--iterations 5,10,20]
+    python benchmarks/editor_frame.py [--mesh armadillo.obj] [--frames 120] [--iterations 10]
+                                      [--busy N] [--busy-kind python|blas] [--distance NAME]
 
-An anchor on the lowest 3% of the mesh, a handle on the highest 3%, moved a little each frame
-like a gizmo drag; median milliseconds of the whole step (handle update, solve, evaluation of
-every vertex for display) and how far the handle lags behind its target.
+A frame is what ``EditorModel.step`` does during a drag: move the handles
+(``set_handle_transforms``), ``iterations`` warm-started local/global iterations and the display
+positions of every vertex. An anchor holds the lowest 3% of the mesh along its longest axis and
+a handle the highest 3%, moved 0.4% of the diagonal per frame. Every 20th frame the handle set
+changes (a vertex more in the handle): that frame also refactors. Reported: the median and the
+worst frame, the first frame after a new handle set (median and worst), the very first frame
+after opening, and one iteration of libigl's ARAP (``igl.arap_solve`` with ``max_iter = 1``) on
+the same mesh and constraints. ``--busy N`` runs N busy neighbour processes for the whole
+measurement: a Python loop (one core each), or numpy matrix products (``blas``: BLAS threads).
 """
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
+import os
 import time
 
 import numpy as np
 from _survey import DATA, require_data
 
+BUSY_PYTHON = "x = 0\nwhile True:\n    x = (x * 31 + 7) % 1000003\n"
+BUSY_BLAS = "import numpy as np\na = np.random.rand(600, 600)\nwhile True:\n    a = a @ a\n    a /= np.abs(a).max()\n"
+
+
+def busy_neighbours(count, kind):
+    import subprocess
+    import sys
+
+    code = BUSY_BLAS if kind == "blas" else BUSY_PYTHON
+    return [subprocess.Popen([sys.executable, "-c", code]) for _ in range(count)]
+
+
+def arap_iteration(V, F, handles, repeat=5):
+    import igl
+
+    b = np.concatenate([h.vertices for h in handles]).astype(np.int64)
+    bc = np.vstack([h.targets(V) for h in handles])
+    data = igl.ARAPData()
+    data.max_iter = 1
+    igl.arap_precomputation(V, np.asarray(F, dtype=np.int64), 3, b, data)
+    U = V.copy()
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        U = igl.arap_solve(bc, data, U)
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
+
 
 def main():
-    from irbf_editor import EditorModel
+    from irbf_core import Deformer, Handle, IRBFParams, load_mesh, warm_kernels
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mesh", default="armadillo.obj")
-    ap.add_argument("--frames", type=int, default=60)
-    ap.add_argument("--iterations", default="5,10,20")
+    ap.add_argument("--frames", type=int, default=120)
+    ap.add_argument("--iterations", type=int, default=10)
+    ap.add_argument("--distance", default="euclidean")
+    ap.add_argument("--busy", type=int, default=0, help="busy neighbour processes")
+    ap.add_argument("--busy-kind", choices=["python", "blas"], default="python")
     args = ap.parse_args()
     require_data()
-    print(f"{'mesh':16s} {'it/frame':>8s} {'step ms':>8s} {'solve ms':>8s} {'eval ms':>8s} "
-          f"{'lag % diag':>10s}")
-    for its in [int(x) for x in args.iterations.split(",")]:
-        m = EditorModel(cache=False, background=False)
-        m.open_mesh(DATA / "meshes" / args.mesh)
-        m.iterations_per_frame = its
-        V = m.V
-        axis = int(np.argmax(np.ptp(V, axis=0)))
-        lo, hi = np.quantile(V[:, axis], [0.03, 0.97])
-        diag = float(np.linalg.norm(np.ptp(V, axis=0)))
-        m.add_handle(V[np.argmin(V[:, axis])], hi - lo, anchor=True)
-        m.handles[-1].vertices = np.flatnonzero(V[:, axis] <= lo)
-        k = m.add_handle(V[np.argmax(V[:, axis])], 0.0)
-        m.handles[k].vertices = np.flatnonzero(V[:, axis] >= hi)
-        m._changed()
-        m.settle()
-        steps, solves, evals, lags = [], [], [], []
-        side = (axis + 1) % 3
+    V, F = load_mesh(DATA / "meshes" / args.mesh)
+    warm_kernels()
+    d = Deformer(V, F, IRBFParams(distance=args.distance), cache=True)
+    axis = int(np.argmax(np.ptp(V, axis=0)))
+    side = (axis + 1) % 3
+    lo, hi = np.quantile(V[:, axis], [0.03, 0.97])
+    anchor, tip = np.flatnonzero(V[:, axis] <= lo), np.flatnonzero(V[:, axis] >= hi)
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    others = busy_neighbours(args.busy, args.busy_kind)
+    try:
+        time.sleep(0.5 if others else 0.0)
+
+        def frame(T, handles=None):
+            t = time.perf_counter()
+            if handles is not None:
+                d.set_handles(handles)
+            else:
+                d.set_handle_transforms([np.eye(4), T])
+            d.solve(args.iterations)
+            d.display_vertices()
+            return time.perf_counter() - t
+
+        T = np.eye(4)
+        first_open = frame(T, [Handle(anchor), Handle(tip, T)])
+        frames, refactor = [], []
+        extra = np.setdiff1d(np.arange(V.shape[0]), np.r_[anchor, tip])
         for f in range(args.frames):
             T = np.eye(4)
-            T[side, 3] = 0.004 * (f + 1) * diag  # 0.4% of the diagonal per frame
-            m.set_handle_transform(k, T)
-            t = time.perf_counter()
-            m.step()
-            steps.append(time.perf_counter() - t)
-            solves.append(m.stats["solve_ms"])
-            evals.append(m.stats["eval_ms"])
-            h = m.handles[k]
-            target = V[h.vertices] @ T[:3, :3].T + T[:3, 3]
-            lags.append(np.linalg.norm(m.posed[h.vertices] - target, axis=1).max() / diag)
-        print(f"{args.mesh:16s} {its:8d} {1e3 * np.median(steps):8.2f} {np.median(solves):8.2f} "
-              f"{np.median(evals):8.2f} {100 * np.median(lags):10.3f}", flush=True)
+            T[side, 3] = 0.004 * (f + 1) * diag
+            if f and f % 20 == 0:
+                tip = np.append(tip, extra[f])  # a new handle set: refactor in this frame
+                refactor.append(frame(T, [Handle(anchor), Handle(tip, T)]))
+            else:
+                frames.append(frame(T))
+        arap = arap_iteration(V, F, [Handle(anchor), Handle(tip, T)])
+    finally:
+        for p in others:
+            p.kill()
+    frames, refactor = 1e3 * np.array(frames), 1e3 * np.array(refactor)
+    print(f"{args.mesh} ({V.shape[0]} vertices), {args.distance}, {len(d.spheres)} spheres, "
+          f"{args.iterations} iterations per frame, {args.busy} busy {args.busy_kind} neighbour(s), "
+          f"{os.cpu_count()} cores")
+    print(f"{'median frame':>14s} {'worst frame':>12s} {'new set median':>15s} {'new set worst':>14s} "
+          f"{'first frame':>12s} {'ARAP it':>8s} {'median / ARAP':>14s}")
+    print(f"{np.median(frames):11.2f} ms {frames.max():9.2f} ms {np.median(refactor):12.2f} ms "
+          f"{refactor.max():11.2f} ms {1e3 * first_open:9.2f} ms {1e3 * arap:5.1f} ms "
+          f"{np.median(frames) / (1e3 * arap):14.3f}")
 
 
 if __name__ == "__main__":
+    mp.freeze_support()
     main()

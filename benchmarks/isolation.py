@@ -14,7 +14,7 @@ Without ``--family``, the tuning fork:
 
 The fork of ``tests/test_distances.py`` (gap 1.2% of the diagonal): the base (z < 0.3) is
 anchored and the left prong's tip is lifted by 0.3 out of plane. "leak" is the largest motion
-of the right prong's tip over the lift (the issue asks for <= 3%). "energy" is the solver's
+of the right prong's tip over the lift (the target is <= 3%). "energy" is the solver's
 energy after 200 iterations, and "held" the same energy, under the same two handles, of the
 solution with the right tip held too. held > energy means the leak is the model's minimum,
 not a solver that stopped early. "prong distortion" is the mean squared distance of the map's

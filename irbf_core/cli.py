@@ -138,7 +138,7 @@ def cmd_pose(args):
     from .deformer import Deformer
     from .handles import load_pose_json, load_sel_def
     from .mesh_io import load_mesh, save_mesh
-    from .metrics import boundary_edge_count, max_constraint_error, volume_ratio
+    from .metrics import boundary_edge_count, max_constraint_error, stretch_summary, volume_ratio
     from .params import IRBFParams
 
     if bool(args.handles) == bool(args.sel or args.def_):
@@ -186,6 +186,7 @@ def cmd_pose(args):
         "constrained_vertices": int(sum(h.vertices.size for h in handles)),
         "max_constraint_error": max_constraint_error(V, U, handles),
         "volume_ratio": volume_ratio(V, U, F),
+        **stretch_summary(V, U, F),  # max_edge_stretch, p999_edge_stretch
         "boundary_edges": boundary_edge_count(F),
         "energy": deformer.energy(),
         "params": deformer.params.to_dict(),

@@ -11,7 +11,8 @@ from irbf_core.cli import main
 from irbf_core.mesh_io import load_mesh, save_mesh
 
 REPORT_KEYS = {"vertices", "centers", "spheres", "distance", "iterations",
-               "max_constraint_error", "volume_ratio", "boundary_edges", "timings_s"}
+               "max_constraint_error", "volume_ratio", "boundary_edges", "timings_s",
+               "max_edge_stretch", "p999_edge_stretch"}
 TIMING_KEYS = {"load", "precompute", "factor", "solve", "eval"}
 
 
@@ -52,6 +53,12 @@ def test_pose_json_writes_mesh_and_report(capsule_files, tmp_path):
     assert r["max_constraint_error"] < 0.005
     assert 0.97 <= r["volume_ratio"] <= 1.03
     assert r["boundary_edges"] == 0
+    # the report's distortion is that of the mesh written
+    from irbf_core.metrics import stretch_summary
+
+    s = stretch_summary(V, U, F)
+    assert r["max_edge_stretch"] == pytest.approx(s["max_edge_stretch"], rel=1e-4)  # PLY: float32
+    assert 1.0 <= r["p999_edge_stretch"] <= r["max_edge_stretch"] < 2.0
 
 
 @pytest.mark.parametrize("name", ["bar", "cylinder", "cactus"])

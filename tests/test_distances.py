@@ -181,7 +181,7 @@ def lifted_other_tip(V, F, distance, **params):
 
 @pytest.mark.parametrize("method", VOLUME_METHODS)
 def test_interior_distance_keeps_the_other_prong_still(fork, method):
-    # The bound: the free prong's tip follows by <= 3% of the lift. Measured at the
+    # The bound: the free prong's tip follows by <= 3% of the lift. Measured at the
     # defaults 2.0% (FMM), 1.2% (Heat), 2.0% (MVC), against 100% with Euclidean distances
     # (benchmarks/isolation.py; docs/distances.md for what it took).
     V, F, *_ = fork
@@ -236,8 +236,9 @@ def test_a_surface_without_volume_gets_a_shell(method):
 
 def test_heat_keeps_its_directions_where_the_heat_underflows():
     # A short time step on a fine grid: the heat falls below 1e-300 (and to 0) on the far
-    # prong. The direction field there once came out NaN or 1e134 long (its squared norm
-    # underflowed), and without a wider solve the far prong's distances were 47% short.
+    # prong. Normalising the raw gradient there gives NaN or 1e134-long directions (its
+    # squared norm underflows), and without a wider solve the far prong's distances are 47%
+    # short.
     V, F = tuning_fork(gap=0.02)
     frame, Vn, grid = unit(V, F, 96)
     top_of_left = frame.to_unit(np.array([[-0.135, 0.125, 1.5]]))
