@@ -30,7 +30,7 @@ from .params import STAGES, IRBFParams, invalidated_stage
 from .precompute import CHUNK, precompute_cached
 from .precompute import STAGES as PRECOMPUTE_STAGES
 from .progress import Progress
-from .proxy import display_positions
+from .proxy import JACOBIAN_STEP, display_positions, jacobian_points
 from .rigidity import octahedron_weights
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
 from .solver import (energy, group_constraint_terms, group_moments, group_targets,
@@ -54,6 +54,11 @@ class Deformer:
         Reuse the precomputation stored on disk for this mesh and these settings (and store
         it after computing it). ``True`` uses the platform's cache folder (or
         ``$IRBF_CACHE_DIR``), a path another folder, ``False`` bypasses the cache.
+    support : (Vs (s, 3), Fs (t, 3)) or None
+        The surface whose inside is filled (user's frame), when ``V`` are points that are not
+        a mesh's vertices: a point cloud's reconstructed surface
+        (:func:`irbf_core.objects.load_object` makes it), a tetrahedral mesh's boundary.
+        ``F`` is then None (or the triangles to keep). None: the mesh (V, F) itself.
 
     Attributes
     ----------
@@ -65,11 +70,14 @@ class Deformer:
         Seconds spent in each precomputation stage and in the last factor and solve.
     """
 
-    def __init__(self, V, F, params=None, progress=None, density=None, cache=False):
+    def __init__(self, V, F, params=None, progress=None, density=None, cache=False, support=None):
         self.params = (params or IRBFParams()).check()
-        self.V, F = validate_mesh(V, F)
+        if support is None:
+            self.V, F = validate_mesh(V, F)
+        else:
+            self.V, F, support = validate_points_and_support(V, F, support)
         progress = Progress(progress, PRECOMPUTE_STAGES)
-        self.pre = precompute_cached(self.V, F, self.params, progress, density, cache)
+        self.pre = precompute_cached(self.V, F, self.params, progress, density, cache, support)
         self.timings = dict(self.pre.timings)
         t = time.perf_counter()
         progress.report("basis", 0.0)
@@ -303,7 +311,8 @@ class Deformer:
 
     def _seed_quaternions(self):
         """Per-sphere rotations blended from the handles' rotations (nb, 4)."""
-        q_handles = matrices_to_quaternions(np.array([h.transform[:3, :3] for h in self.handles]))
+        q_handles = matrices_to_quaternions(np.array([self.frame.linear_to_unit(h.transform[:3, :3])
+                                                      for h in self.handles]))
         d2 = np.empty((len(self.spheres), len(self.handles)))
         for k, h in enumerate(self.handles):
             P = self.Vn[h.vertices[:: max(1, h.vertices.size // 256)]]
@@ -355,8 +364,7 @@ class Deformer:
         """Posed mesh vertices (n, 3) float32 for drawing: the per-frame path, one float32
         product with the frame change folded into the coefficients (relative error about 1e-7
         of the shape's size)."""
-        X = self.X * self.frame.scale
-        X[3] += self.frame.center
+        X = self.frame.coefficients_to_user(self.X)
         if self.proxy is None:
             return (X.T.astype(np.float32) @ self.basis.display_T).T
         if self._Vn32 is None:
@@ -376,6 +384,17 @@ class Deformer:
             out[s:s + chunk] = evaluate(part, self._exact_rows(part), self.X)
         return self.frame.from_unit(out)
 
+    def jacobians(self, points, step=JACOBIAN_STEP):
+        """Jacobians (k, 3, 3) of the map at points (k, 3) of the user's frame, by central
+        differences of :meth:`evaluate` (``step`` of the bounding-box diagonal): ``J[i] @ v``
+        is how a small offset ``v`` at point i moves."""
+        P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        k = P.shape[0]
+        h = step * self.frame.scale
+        moved = self.evaluate(jacobian_points(P, h))
+        plus, minus = moved[:3 * k].reshape(3, k, 3), moved[3 * k:].reshape(3, k, 3)
+        return np.transpose((plus - minus) / (2.0 * h), (1, 2, 0))
+
     def point_tracker(self, points):
         """A callable giving the current positions (k, 3) of fixed points (k, 3) of the user's
         frame, with their basis rows computed once (spheres and centres that follow the pose)."""
@@ -394,6 +413,25 @@ class Deformer:
     def center_positions(self):
         """IRBF centres (m, 3) in the user's frame."""
         return self.frame.from_unit(self.centers)
+
+
+def validate_points_and_support(V, F, support, name="points"):
+    """Check the posed points ``V`` (n, 3), their triangles ``F`` (None or (f, 3)) and a
+    support surface ``(Vs, Fs)``; returns them as float64 / int64 arrays (F (0, 3) for
+    points alone). Raises IRBFError naming ``name`` or the support surface."""
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    if V.ndim != 2 or V.shape[1] != 3 or V.shape[0] == 0:
+        raise IRBFError(f"{name}: no points (expected an n x 3 array of positions)")
+    bad = ~np.isfinite(V).all(axis=1)
+    if bad.any():
+        raise IRBFError(f"{name}: {int(bad.sum())} points have NaN or infinite coordinates "
+                        f"(first is point {int(np.flatnonzero(bad)[0])})")
+    if F is None or np.asarray(F).size == 0:
+        F = np.zeros((0, 3), dtype=np.int64)
+    else:
+        V, F = validate_mesh(V, F, name=name)
+    Vs, Fs = validate_mesh(support[0], support[1], name="support surface")
+    return V, F, (Vs, Fs)
 
 
 def warm_cache(V, F, params=None, cache=True, progress=None, density=None):

@@ -5,6 +5,13 @@
 
 Everything here depends only on the mesh and :data:`~irbf_core.params.IRBFParams.PRECOMPUTE_KEYS`
 (plus a density for adaptive sampling), so it is what the on-disk cache stores.
+
+The geometric steps (voxel interior, spheres, the distances' inside tests) run on a closed-ish
+*support surface*; the basis rows are needed at the points that are posed. For a mesh both are
+the mesh. A point cloud or a tetrahedral mesh passes its support surface (the surface the cloud
+encloses, the tetrahedra's boundary) with ``support=(Vs, Fs)``; its points are then what is
+posed. A flat mesh is handled in a frame that turns its plane onto z = 0, with its spheres on
+the plane (:mod:`irbf_core.flat`).
 """
 from __future__ import annotations
 
@@ -15,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .distances import distance_from_arrays, make_interior_distance
+from .flat import shape_frame, symmetric_spheres
 from .frame import UnitFrame
 from .progress import Progress
 from .proxy import Proxy, build_proxy
@@ -59,6 +67,9 @@ class Precomputation:
     timings : dict
         Seconds per stage (or ``cache_load``).
     cache_hit : bool
+    support_V : (s, 3) float64 array or None
+        Vertices of the support surface in the unit frame; None: the mesh itself.
+    support_F : (t, 3) int64 array or None
     """
 
     frame: UnitFrame
@@ -74,6 +85,20 @@ class Precomputation:
     proxy: Proxy = None
     timings: dict = field(default_factory=dict)
     cache_hit: bool = False
+    support_V: np.ndarray = None
+    support_F: np.ndarray = None
+
+    @property
+    def surface(self):
+        """The support surface ``(V, F)`` in the unit frame (the mesh itself by default)."""
+        if self.support_V is None:
+            return self.Vn, self.F
+        return self.support_V, self.support_F
+
+    @property
+    def is_flat(self):
+        """Whether the shape is flat (its unit frame turns its plane onto z = 0)."""
+        return self.frame.rotation is not None
 
     @property
     def m(self):
@@ -97,12 +122,14 @@ class Precomputation:
         return arrays
 
     @staticmethod
-    def from_arrays(arrays, V, F, distance):
+    def from_arrays(arrays, V, F, distance, support=None):
         """Inverse of :meth:`to_arrays` for the mesh (V, F) in the user's frame and the
-        distance method ``distance``; raises KeyError, ValueError or IndexError when the arrays
-        do not fit this mesh."""
-        frame = UnitFrame.of(V)
+        distance method ``distance`` (and the support surface ``(Vs, Fs)`` it was computed
+        with, user's frame); raises KeyError, ValueError or IndexError when the arrays do not
+        fit this mesh."""
+        frame = shape_frame(V)
         Vn = frame.to_unit(V)
+        Sn, SF = (Vn, F) if support is None else (frame.to_unit(support[0]), support[1])
         a = arrays
         proxy = Proxy.from_arrays(a) if "proxy_ids" in a else None
         if proxy is not None and proxy.nearest.shape[0] != V.shape[0]:
@@ -111,13 +138,14 @@ class Precomputation:
             raise ValueError("the cached distances are for another vertex count")
         dist = distance_from_arrays(
             distance, {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")},
-            surface=(Vn, F))
+            surface=(Sn, SF))
         return Precomputation(
             frame=frame, Vn=Vn, F=F, grid=InteriorGrid.from_arrays(a),
             spheres=Spheres(a["sphere_centers"], a["sphere_radii"]), centers=a["centers"],
             distance=dist, D_plus=a["D_plus"].astype(np.float64),
             D_minus=a["D_minus"].astype(np.float64),
-            D_vertices=a["D_vertices"].astype(np.float32, copy=False), proxy=proxy, cache_hit=True)
+            D_vertices=a["D_vertices"].astype(np.float32, copy=False), proxy=proxy, cache_hit=True,
+            support_V=None if support is None else Sn, support_F=None if support is None else SF)
 
 
 def uses_proxy(n_vertices, params):
@@ -125,19 +153,22 @@ def uses_proxy(n_vertices, params):
     return 0 < params.proxy_threshold < n_vertices and params.proxy_size < n_vertices
 
 
-def precompute(V, F, params, progress=None, density=None):
+def precompute(V, F, params, progress=None, density=None, support=None):
     """Fill the shape with spheres, sample the centres and compute the interior distances.
 
     Parameters
     ----------
     V : (n, 3) float64 array
-        Vertices in the user's frame (a validated mesh).
+        Vertices in the user's frame (a validated mesh), or the points that are posed.
     F : (f, 3) int64 array
+        The mesh's triangles ((0, 3) for a point cloud).
     params : IRBFParams
     progress : Progress, callable or None
         ``progress(fraction, stage)``; returning False cancels (raises Cancelled).
     density : (n,) float array or None
         Per-vertex centre density for ``sampling="adaptive"``.
+    support : (Vs (s, 3), Fs (t, 3)) or None
+        The surface the geometric steps run on, user's frame; None: the mesh (V, F).
 
     Returns
     -------
@@ -147,30 +178,36 @@ def precompute(V, F, params, progress=None, density=None):
     p = params
     clock = time.perf_counter
     timings = {}
-    frame = UnitFrame.of(V)
+    frame = shape_frame(V)
     Vn = frame.to_unit(V)
+    Sn, SF = (Vn, F) if support is None else (frame.to_unit(support[0]), support[1])
 
     t = clock()
     progress.report("volume", 0.0)
-    grid = voxelize_interior(Vn, F, resolution=p.grid_resolution)
+    grid = voxelize_interior(Sn, SF, resolution=p.grid_resolution)
     timings["volume"] = clock() - t
 
     t = clock()
     progress.report("spheres", 0.0)
-    spheres = fill_spheres(grid, Vn, F, method=p.sphere_method, radius_factor=p.radius_factor,
+    spheres = fill_spheres(grid, Sn, SF, method=p.sphere_method, radius_factor=p.radius_factor,
                            max_overlap=p.max_overlap, min_radius=p.min_sphere_radius,
                            max_spheres=p.max_spheres, coverage=p.sphere_coverage, seed=p.seed)
+    if frame.rotation is not None:
+        spheres = symmetric_spheres(spheres)
     timings["spheres"] = clock() - t
 
     t = clock()
     progress.report("centers", 0.0)
-    centers = sample_centers(Vn, F, p.n_centers, p.sampling, density=density, seed=p.seed,
-                             max_candidates=FPS_CANDIDATES)
+    if support is not None and p.sampling == "random":
+        centers = sample_centers(Sn, SF, p.n_centers, p.sampling, seed=p.seed)
+    else:
+        centers = sample_centers(Vn, F, p.n_centers, p.sampling, density=density, seed=p.seed,
+                                 max_candidates=FPS_CANDIDATES)
     timings["centers"] = clock() - t
 
     t = clock()
     progress.report("distances", 0.0)
-    distance = make_interior_distance(p.distance, Vn, F, centers, grid=grid,
+    distance = make_interior_distance(p.distance, Sn, SF, centers, grid=grid,
                                       progress=progress.sub("distances"), spheres=spheres)
     plus, minus = structure_points(spheres.centers, spheres.radii)
     # One evaluation for both ends of every diameter (and below, for the vertices in chunks):
@@ -181,7 +218,10 @@ def precompute(V, F, params, progress=None, density=None):
                        for D in (D_ends[:half], D_ends[half:]))
     proxy = None
     if uses_proxy(Vn.shape[0], p):
-        proxy = build_proxy(Vn, vertex_normals(Vn, F), p.proxy_size, F)
+        if F.size:
+            proxy = build_proxy(Vn, vertex_normals(Vn, F), p.proxy_size, F)
+        else:  # points: the nearest proxy, whatever side
+            proxy = build_proxy(Vn, np.zeros_like(Vn), p.proxy_size)
     n_rows = Vn.shape[0] if proxy is None else 0
     D_vertices = np.empty((n_rows, centers.shape[0]), dtype=np.float32)
     for s in range(0, n_rows, CHUNK):
@@ -189,19 +229,28 @@ def precompute(V, F, params, progress=None, density=None):
     timings["distances"] = clock() - t
     return Precomputation(frame=frame, Vn=Vn, F=F, grid=grid, spheres=spheres, centers=centers,
                           distance=distance, D_plus=D_plus, D_minus=D_minus,
-                          D_vertices=D_vertices, proxy=proxy, timings=timings)
+                          D_vertices=D_vertices, proxy=proxy, timings=timings,
+                          support_V=None if support is None else Sn,
+                          support_F=None if support is None else SF)
 
 
-def precompute_key(V, F, params, density=None):
-    """The cache key of the precomputation of (V, F) with ``params`` (and a density)."""
+def precompute_key(V, F, params, density=None, support=None):
+    """The cache key of the precomputation of (V, F) with ``params`` (and a density, and a
+    support surface ``(Vs, Fs)``)."""
     from .cache import cache_key
+    from .mesh_io import mesh_hash
 
     extra = None if density is None else hashlib.sha256(
         np.asarray(density, dtype=np.float64).tobytes()).hexdigest()
-    return cache_key(V, F, {**params.precompute_settings(), "density": extra})
+    settings = {**params.precompute_settings(), "density": extra}
+    if support is not None:
+        settings["support"] = mesh_hash(*support)
+    if shape_frame(V).rotation is not None:
+        settings["flat"] = 1  # the flat shape's frame and spheres on its plane
+    return cache_key(V, F, settings)
 
 
-def precompute_cached(V, F, params, progress=None, density=None, cache=True):
+def precompute_cached(V, F, params, progress=None, density=None, cache=True, support=None):
     """:func:`precompute`, through the on-disk cache.
 
     Parameters
@@ -209,6 +258,8 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True):
     cache : bool or path
         ``True``: the platform's cache folder (or ``$IRBF_CACHE_DIR``); a path: that folder;
         ``False``: no cache.
+    support : (Vs, Fs) or None
+        See :func:`precompute`.
 
     Returns
     -------
@@ -219,19 +270,19 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True):
 
     progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
     if not cache:
-        return precompute(V, F, params, progress, density)
+        return precompute(V, F, params, progress, density, support)
     folder = None if cache is True else cache
     t = time.perf_counter()
-    key = precompute_key(V, F, params, density)
+    key = precompute_key(V, F, params, density, support)
     arrays = load_entry(key, folder)
     if arrays is not None:
         try:
-            pre = Precomputation.from_arrays(arrays, V, F, params.distance)
+            pre = Precomputation.from_arrays(arrays, V, F, params.distance, support)
             pre.timings = {"cache_load": time.perf_counter() - t}
             return pre
         except (KeyError, ValueError, IndexError):
             pass  # an entry of another layout: computed again and replaced
-    pre = precompute(V, F, params, progress, density)
+    pre = precompute(V, F, params, progress, density, support)
     t = time.perf_counter()
     save_entry(key, pre.to_arrays(), folder)
     pre.timings["cache_save"] = time.perf_counter() - t

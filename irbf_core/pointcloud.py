@@ -1,0 +1,281 @@
+"""Point clouds: normals, their orientation, point areas, and the surface a cloud encloses.
+
+A cloud has no faces, so the pipeline's geometric steps (voxel interior, spheres, the
+distances' inside tests) run on a *support surface* reconstructed from it: the 1/2 level set
+of the fast winding number of the oriented points (Barill, Dickson, Schmidt, Levin & Jacobson,
+*Fast Winding Numbers for Soups and Clouds*, 2018) on a grid, by marching cubes. The points
+themselves are what is posed.
+
+Normals, when the file has none, come from principal component analysis of each point's
+nearest neighbours and are oriented in two passes: along a minimum spanning tree of the
+neighbour graph (Hoppe et al. 1992), then by the winding number of that first guess, which
+flips a whole part whose normals point inwards, and then every single normal that still does.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+from scipy.spatial import cKDTree
+
+from .errors import IRBFError
+
+#: Neighbours of a point for its normal (principal component analysis).
+NORMAL_NEIGHBOURS = 12
+#: Neighbours of a point for its area and the orientation graph.
+AREA_NEIGHBOURS = 8
+#: Fewer points than this cannot be given normals and an inside.
+MIN_POINTS = 16
+#: Grid cells along the longest side of the winding-number grid of the support surface.
+SUPPORT_RESOLUTION = 96
+#: Taubin smoothing iterations of the reconstructed surface: the grid's noise otherwise reads
+#: as thin detail, and the spheres' coverage rule fills it with small spheres (203 spheres
+#: for a capsule of 3000 points where its mesh has 51; 68 after 10 iterations).
+SMOOTHING_ITERATIONS = 10
+#: Fast winding number of points on the support's grid: (Taylor order, Barnes-Hut beta).
+#: libigl's default (2, 2.0) is accurate to 1% on a sphere of 3000 points; (1, 2.0) to 5%
+#: at the centre, in about half the time.
+GRID_WINDING = (1, 2.0)
+
+
+def unique_points(P):
+    """Distinct points of ``P`` (n, 3): ``U`` (u, 3) in order of first appearance and
+    ``inverse`` (n,) with ``U[inverse] == P``."""
+    P = np.asarray(P, dtype=np.float64)
+    _, first, inverse = np.unique(P, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    return P[first[order]], rank[inverse.reshape(-1)]
+
+
+def nearest_neighbours(P, k):
+    """Distances (n, k) and indices (n, k) of each point's ``k`` nearest other points."""
+    P = np.asarray(P, dtype=np.float64)
+    k = min(int(k), P.shape[0] - 1)
+    dist, idx = cKDTree(P).query(P, k + 1)
+    return dist[:, 1:], idx[:, 1:]
+
+
+def point_spacing(P, k=AREA_NEIGHBOURS):
+    """Per point the distance (n,) to its ``k``-th nearest neighbour."""
+    dist, _ = nearest_neighbours(P, k)
+    return dist[:, -1]
+
+
+def point_areas(P, k=AREA_NEIGHBOURS):
+    """Area (n,) each point stands for: a disc through its ``k``-th neighbour holds about
+    ``k`` points, so ``A = pi r_k^2 / k``."""
+    r = point_spacing(P, k)
+    return np.pi * r * r / min(k, P.shape[0] - 1)
+
+
+def estimate_normals(P, k=NORMAL_NEIGHBOURS):
+    """Unit normals (n, 3), unoriented: the direction of least variance of each point's
+    ``k`` nearest neighbours and itself."""
+    P = np.asarray(P, dtype=np.float64)
+    _, idx = nearest_neighbours(P, k)
+    X = np.concatenate([P[:, None, :], P[idx]], axis=1)
+    X = X - X.mean(axis=1, keepdims=True)
+    C = np.einsum("nki,nkj->nij", X, X)
+    _, vectors = np.linalg.eigh(C)
+    return vectors[:, :, 0].copy()
+
+
+@numba.njit(cache=True)
+def _propagate_signs(order, predecessors, flip_edge, sign):
+    """``sign[v] = sign[parent] * flip_edge[v]`` along a breadth-first order of a forest."""
+    for v in order:
+        p = predecessors[v]
+        if p >= 0:
+            sign[v] = sign[p] * flip_edge[v]
+
+
+def spanning_tree_orientation(P, N, k=AREA_NEIGHBOURS):
+    """Normals (n, 3) turned consistently along a minimum spanning tree of the ``k``-nearest
+    neighbour graph weighted by ``1 - |n_i . n_j|`` (Hoppe et al.): each normal takes the side
+    of its parent in the tree. Each connected part keeps the sign of its first point; use
+    :func:`orient_outwards` for the global sign."""
+    P = np.asarray(P, dtype=np.float64)
+    N = np.asarray(N, dtype=np.float64)
+    n = P.shape[0]
+    _, idx = nearest_neighbours(P, k)
+    rows = np.repeat(np.arange(n), idx.shape[1])
+    cols = idx.reshape(-1)
+    weight = 1.0 - np.abs(np.einsum("ij,ij->i", N[rows], N[cols])) + 1e-6
+    graph = sparse.coo_matrix((weight, (rows, cols)), shape=(n, n)).tocsr()
+    graph = graph.maximum(graph.T)
+    tree = csgraph.minimum_spanning_tree(graph)
+    tree = tree + tree.T
+    n_parts, labels = csgraph.connected_components(tree, directed=False)
+    roots = np.unique(labels, return_index=True)[1]
+    sign = np.ones(n)
+    predecessors = np.full(n, -1, dtype=np.int64)
+    orders = []
+    for root in roots:
+        order, pred = csgraph.breadth_first_order(tree, int(root), directed=False)
+        predecessors[order[1:]] = pred[order[1:]]
+        orders.append(order)
+    order = np.concatenate(orders).astype(np.int64)
+    has_parent = predecessors >= 0
+    flip_edge = np.ones(n)
+    parent = predecessors[has_parent]
+    flip_edge[has_parent] = np.sign(np.einsum("ij,ij->i", N[has_parent], N[parent]) + 1e-300)
+    _propagate_signs(order, predecessors, flip_edge, sign)
+    return N * sign[:, None], labels
+
+
+def winding_number(P, N, A, Q, fast=False):
+    """Fast winding number (q,) at ``Q`` (q, 3) of points ``P`` (n, 3) with outward unit
+    normals ``N`` (n, 3) and areas ``A`` (n,): about 1 inside, 0 outside (-1 inside for
+    inward normals). ``fast``: the grid's cheaper expansion (:data:`GRID_WINDING`)."""
+    import igl
+
+    order, beta = GRID_WINDING if fast else (2, 2.0)
+    return igl.fast_winding_number(np.ascontiguousarray(P, dtype=np.float64),
+                                   np.ascontiguousarray(N, dtype=np.float64),
+                                   np.ascontiguousarray(A, dtype=np.float64),
+                                   np.ascontiguousarray(Q, dtype=np.float64),
+                                   expansion_order=order, beta=beta)
+
+
+def orient_outwards(P, N, A=None, parts=None, step=None):
+    """Normals (n, 3) of ``P`` (n, 3) turned to point out of the shape they enclose.
+
+    With the normals as given, look at the winding number just behind and just in front of
+    every point. Inside is where it is far from 0: +1 for outward normals, -1 for inward ones,
+    so the sum of the two says which way a part's normals point, and a part (``parts``, a
+    label per point) whose sum is mostly negative is flipped whole. A single normal that
+    points the wrong way puts its "behind" outside and its "in front" inside: each point whose
+    behind-minus-in-front is then negative is flipped.
+
+    Parameters
+    ----------
+    A : (n,) array or None
+        Point areas (:func:`point_areas` by default).
+    step : (n,) array or None
+        How far in front of and behind each point to look; twice its neighbour spacing by
+        default.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    N = np.array(N, dtype=np.float64)
+    n = P.shape[0]
+    A = point_areas(P) if A is None else A
+    step = 2.0 * point_spacing(P) if step is None else np.asarray(step, dtype=np.float64)
+    step = np.maximum(step, 1e-12)[:, None]
+
+    def behind_and_ahead():
+        w = winding_number(P, N, A, np.vstack([P - step * N, P + step * N]))
+        return w[:n], w[n:]
+
+    behind, ahead = behind_and_ahead()
+    parts = np.zeros(n, dtype=np.int64) if parts is None else np.asarray(parts)
+    vote = np.bincount(parts, weights=np.sign(behind + ahead), minlength=int(parts.max()) + 1)
+    if np.any(vote < 0):
+        N *= np.where(vote[parts] < 0, -1.0, 1.0)[:, None]
+        behind, ahead = behind_and_ahead()
+    N *= np.where(behind - ahead < 0, -1.0, 1.0)[:, None]
+    return N
+
+
+def oriented_normals(P, k=NORMAL_NEIGHBOURS):
+    """Outward unit normals (n, 3) for a cloud without any: estimated, then oriented."""
+    N = estimate_normals(P, k)
+    N, parts = spanning_tree_orientation(P, N)
+    return orient_outwards(P, N, parts=parts)
+
+
+def winding_grid(P, N, A, resolution=SUPPORT_RESOLUTION, pad=3):
+    """The cloud's winding number on a grid over its bounding box.
+
+    Returns
+    -------
+    origin : (3,) float64 array
+        Position of node (0, 0, 0).
+    spacing : float
+    W : (nx, ny, nz) float64 array
+    """
+    P = np.asarray(P, dtype=np.float64)
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    spacing = float((hi - lo).max()) / int(resolution)
+    shape = np.maximum(np.ceil((hi - lo) / spacing).astype(int), 1) + 1 + 2 * pad
+    origin = 0.5 * (lo + hi) - 0.5 * spacing * (shape - 1)
+    axes = [origin[i] + spacing * np.arange(shape[i]) for i in range(3)]
+    Q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    W = winding_number(P, N, A, Q, fast=True).reshape(shape)
+    return origin, spacing, W
+
+
+def smooth_surface(V, F, iterations=SMOOTHING_ITERATIONS):
+    """Vertices (v, 3) of the surface (V, F) after Taubin's lambda/mu smoothing, which removes
+    the noise of a reconstruction without shrinking it."""
+    if iterations <= 0:
+        return V
+    import trimesh
+
+    mesh = trimesh.Trimesh(V.copy(), F, process=False)
+    trimesh.smoothing.filter_taubin(mesh, iterations=int(iterations))
+    return np.asarray(mesh.vertices, dtype=np.float64)
+
+
+def support_surface(P, N, A=None, resolution=SUPPORT_RESOLUTION, name="point cloud",
+                    smoothing=SMOOTHING_ITERATIONS):
+    """The surface a cloud encloses: the 1/2 level set of its winding number, by marching
+    cubes.
+
+    Parameters
+    ----------
+    P : (n, 3) float64 array
+        Points (distinct).
+    N : (n, 3) float64 array
+        Outward unit normals.
+    A : (n,) float64 array or None
+        Point areas (:func:`point_areas` by default).
+    resolution : int
+        Grid cells along the longest side of the bounding box.
+    smoothing : int
+        Taubin iterations (:func:`smooth_surface`).
+
+    Returns
+    -------
+    Vs : (v, 3) float64 array
+    Fs : (f, 3) int64 array
+        Closed where the cloud is, outward facing.
+    """
+    from skimage.measure import marching_cubes
+
+    A = point_areas(P) if A is None else A
+    origin, spacing, W = winding_grid(P, N, A, resolution)
+    if not (W.max() > 0.5 and W.min() < 0.5):
+        raise IRBFError(f"{name}: the points enclose no volume (their winding number never "
+                        "reaches 1/2); the normals may be wrong or the points too sparse")
+    W = np.where(np.isfinite(W), W, 0.0)
+    verts, faces, _, _ = marching_cubes(W, level=0.5, spacing=(spacing,) * 3,
+                                        gradient_direction="ascent")
+    Vs = np.asarray(verts, dtype=np.float64) + origin
+    Fs = np.asarray(faces, dtype=np.int64)
+    return smooth_surface(Vs, Fs, smoothing), Fs
+
+
+def check_cloud(P, name="point cloud"):
+    """Validate cloud points ``P`` (n, 3); returns them as a float64 array or raises
+    IRBFError with one line naming ``name``: too few points, NaN, all coincident or all on one
+    plane (a flat cloud has no inside)."""
+    P = np.ascontiguousarray(P, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] == 0:
+        raise IRBFError(f"{name}: no points (expected an n x 3 array of positions)")
+    bad = ~np.isfinite(P).all(axis=1)
+    if bad.any():
+        raise IRBFError(f"{name}: {int(bad.sum())} points have NaN or infinite coordinates "
+                        f"(first is point {int(np.flatnonzero(bad)[0])})")
+    distinct = np.unique(P, axis=0).shape[0]
+    if distinct < MIN_POINTS:
+        raise IRBFError(f"{name}: {distinct} distinct points; a cloud needs at least "
+                        f"{MIN_POINTS} to have normals and an inside")
+    from .flat import flat_plane
+
+    if flat_plane(P) is not None:
+        raise IRBFError(f"{name}: every point lies on one plane, so the cloud encloses no "
+                        "volume; give it triangles (a flat mesh poses in its plane)")
+    return P

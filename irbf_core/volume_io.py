@@ -1,0 +1,151 @@
+"""Reading and writing tetrahedral meshes (Medit ``.mesh``, Gmsh ``.msh``, VTK ``.vtk`` and
+``.vtu``) through meshio.
+
+A tetrahedral mesh is posed by the map of its boundary: its boundary triangles are the support
+surface, and every vertex, inside or on the boundary, moves by the map. It is written back in
+its own format with the same vertex count and order and the same cells.
+"""
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import IRBFError
+
+#: Extensions of tetrahedral meshes, and meshio's name of each format.
+VOLUME_FORMATS = {"mesh": "medit", "msh": "gmsh", "vtk": "vtk", "vtu": "vtu"}
+VOLUME_EXTENSIONS = tuple(VOLUME_FORMATS)
+
+
+@dataclass
+class VolumeFile:
+    """A tetrahedral mesh as read from a file.
+
+    Attributes
+    ----------
+    points : (n, 3) float64 array
+    tets : (t, 4) int64 array
+    mesh : meshio.Mesh
+        Everything the file holds (other cells, data), to write back.
+    format : str
+        meshio's format name.
+    """
+
+    points: np.ndarray
+    tets: np.ndarray
+    mesh: object
+    format: str
+
+
+def _ext(path):
+    return Path(path).suffix.lower().lstrip(".")
+
+
+def read_volume_mesh(path):
+    """Read a tetrahedral mesh.
+
+    Returns
+    -------
+    VolumeFile
+
+    Raises
+    ------
+    IRBFError
+        One line naming the file: missing, unreadable, no tetrahedra, NaN, indices out of
+        range, a tetrahedron of repeated vertices.
+    """
+    import meshio
+
+    path = Path(path)
+    if not path.exists():
+        raise IRBFError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise IRBFError(f"{path}: file is empty")
+    ext = _ext(path)
+    if ext not in VOLUME_FORMATS:
+        raise IRBFError(f"{path}: unsupported volume mesh extension '.{ext}' (use one of: "
+                        + ", ".join("." + e for e in VOLUME_EXTENSIONS) + ")")
+    fmt = VOLUME_FORMATS[ext]
+    try:
+        mesh = meshio.read(str(path), file_format=fmt)
+    except Exception as exc:  # meshio raises many types for malformed files
+        reason = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+        raise IRBFError(f"{path}: cannot be read as .{ext} ({reason})") from None
+    blocks = [np.asarray(c.data, dtype=np.int64) for c in mesh.cells if c.type == "tetra"]
+    if not blocks:
+        kinds = sorted({c.type for c in mesh.cells}) or ["none"]
+        raise IRBFError(f"{path}: no tetrahedra (cells: {', '.join(kinds)})")
+    T = np.vstack(blocks)
+    P = np.asarray(mesh.points, dtype=np.float64)
+    if P.ndim != 2 or P.shape[0] == 0:
+        raise IRBFError(f"{path}: no vertices")
+    if P.shape[1] == 2:
+        P = np.column_stack([P, np.zeros(P.shape[0])])
+    bad = ~np.isfinite(P).all(axis=1)
+    if bad.any():
+        raise IRBFError(f"{path}: {int(bad.sum())} vertices have NaN or infinite coordinates "
+                        f"(first is vertex {int(np.flatnonzero(bad)[0])})")
+    if T.min() < 0 or T.max() >= P.shape[0]:
+        raise IRBFError(f"{path}: tetrahedron indices out of range (found {int(T.min())}.."
+                        f"{int(T.max())} for {P.shape[0]} vertices)")
+    S = np.sort(T, axis=1)
+    if np.any(S[:, 1:] == S[:, :-1]):
+        raise IRBFError(f"{path}: a tetrahedron repeats a vertex")
+    return VolumeFile(P, T, mesh, fmt)
+
+
+def boundary_triangles(T):
+    """Triangles (b, 3) on the boundary of tetrahedra ``T`` (t, 4): the faces that belong to
+    one tetrahedron only, facing out."""
+    import igl
+
+    F = igl.boundary_facets(np.ascontiguousarray(T, dtype=np.int64))
+    F = F[0] if isinstance(F, tuple) else F
+    return np.asarray(F, dtype=np.int64).reshape(-1, 3)
+
+
+def compact_surface(V, F):
+    """The vertices a surface uses, renumbered: ``(V[used], F')`` and ``used`` (k,)."""
+    used = np.unique(F)
+    remap = np.full(V.shape[0], -1, dtype=np.int64)
+    remap[used] = np.arange(used.size)
+    return V[used], remap[F], used
+
+
+def tet_volumes(P, T):
+    """Signed volumes (t,) of tetrahedra ``T`` (t, 4) with vertices ``P`` (n, 3)."""
+    a, b, c, d = (P[T[:, i]] for i in range(4))
+    return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
+
+
+def write_volume_mesh(path, points, like):
+    """Write the tetrahedral mesh ``like`` (a :class:`VolumeFile`) with new ``points`` (n, 3),
+    in the format of ``path``'s extension, atomically."""
+    import meshio
+
+    from .mesh_io import atomic_write
+
+    path = Path(path)
+    ext = _ext(path)
+    if ext not in VOLUME_FORMATS:
+        raise IRBFError(f"{path}: cannot write a volume mesh as '.{ext}' (use one of: "
+                        + ", ".join("." + e for e in VOLUME_EXTENSIONS) + ")")
+    P = np.asarray(points, dtype=np.float64)
+    if P.shape != like.points.shape:
+        raise IRBFError(f"{path}: {P.shape[0]} vertices for a mesh of {like.points.shape[0]}")
+    mesh = copy.copy(like.mesh)
+    mesh.points = P[:, :np.asarray(like.mesh.points).shape[1]].copy()
+    tmp = path.with_name("." + path.stem + ".writing." + ext)
+    try:
+        meshio.write(str(tmp), mesh, file_format=VOLUME_FORMATS[ext])
+        atomic_write(path, tmp.read_bytes())
+    except IRBFError:
+        raise
+    except Exception as exc:
+        raise IRBFError(f"{path}: cannot write ({str(exc).splitlines()[0][:160]})") from None
+    finally:
+        if tmp.exists():
+            tmp.unlink()
