@@ -104,6 +104,18 @@ def evaluate_anywhere(deformer, points):
     return rule.combine(deformer.evaluate(rule.queries(step)), step)
 
 
+def attached_normals(deformer, points, normals, rule=None):
+    """Normals (k, 3) of fixed points (k, 3) after the map, ``J^-T n`` normalised, with the
+    Jacobian of the map inside the shape and of its extension (the Jacobian at the nearest
+    surface point) outside."""
+    from .objects import posed_normals
+
+    rule = outside_rule(deformer, points) if rule is None else rule
+    at = rule.points.copy()
+    at[~rule.inside] = rule.anchors
+    return posed_normals(deformer, at, normals)
+
+
 def attachment_tracker(deformer, points):
     """A callable giving the current positions (k, 3) of fixed points (k, 3) of the user's
     frame under the deformer's current map, inside or outside the shape; the basis rows are

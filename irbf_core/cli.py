@@ -1,7 +1,7 @@
 """The ``irbf`` command line.
 
     irbf pose MESH (--handles POSE.json | --sel FILE.sel --def FILE.def) [--distance NAME]
-              [--centers N] [--iterations N] [--report REPORT.json] -o OUT
+              [--centers N] [--iterations N] [--attach IN:OUT ...] [--report REPORT.json] -o OUT
     irbf animate MESH --keys KEYS.json [--fps N] [--distance NAME] -o OUT.glb | OUT_%04d.obj
 
 Errors print one line on stderr (which file, what is wrong) and exit with status 2.
@@ -43,7 +43,8 @@ def _build_parser():
     ap = argparse.ArgumentParser(prog="irbf", description="Cage-free ARAP posing with Interior RBF.")
     sub = ap.add_subparsers(dest="command", required=True)
     pose = sub.add_parser("pose", help="pose a mesh by handles and write the result")
-    pose.add_argument("mesh", help="input mesh (.obj .ply .off .stl .glb)")
+    pose.add_argument("mesh", help="input mesh (.obj .ply .off .stl .glb), point cloud (.ply .xyz "
+                                   ".obj .off without faces) or tetrahedral mesh (.mesh .msh .vtk .vtu)")
     src = pose.add_argument_group("handles (one of)")
     src.add_argument("--handles", help='POSE.json: {"handles": [{"vertices": [...], "transform": 4x4}]}')
     src.add_argument("--sel", help="survey .sel file (per vertex 0 fixed, 1 free, 2 handle)")
@@ -53,6 +54,8 @@ def _build_parser():
     pose.add_argument("--iterations", type=int, default=POSE_ITERATIONS,
                       help=f"local/global iterations (default {POSE_ITERATIONS})")
     pose.add_argument("--constraints", default=defaults.constraint_mode, choices=["auto", "soft", "hard"])
+    pose.add_argument("--attach", action="append", default=[], metavar="IN:OUT",
+                      help="a mesh or cloud that rides along, written to OUT (repeatable)")
     pose.add_argument("--report", help="write a JSON report of sizes, errors and timings here")
     pose.add_argument("-o", "--output", required=True, help="output mesh; format by extension")
     pose.add_argument("--force", action="store_true", help="allow the output to replace the input mesh")
@@ -134,11 +137,37 @@ def cmd_animate(args):
     return 0
 
 
+def parse_attachments(values, main_input, main_output):
+    """``[(IN, OUT), ...]`` from ``--attach IN:OUT`` values (split at the last colon);
+    IRBFError for a value without both, or an OUT that is an input or another output."""
+    pairs = []
+    inputs = {Path(main_input).resolve()}
+    outputs = {Path(main_output).resolve()}
+    for value in values:
+        if ":" not in value:
+            raise IRBFError(f"--attach {value}: give IN:OUT (the object to attach and where to write it)")
+        src, dst = value.rsplit(":", 1)
+        if not src or not dst:
+            raise IRBFError(f"--attach {value}: give IN:OUT (the object to attach and where to write it)")
+        inputs.add(Path(src).resolve())
+        pairs.append((Path(src), Path(dst)))
+    for _, dst in pairs:
+        if dst.resolve() in inputs:
+            raise IRBFError(f"{dst}: is an input; choose another output for --attach")
+        if dst.resolve() in outputs:
+            raise IRBFError(f"{dst}: is written twice; choose another output for --attach")
+        outputs.add(dst.resolve())
+        if not dst.parent.resolve().is_dir():
+            raise IRBFError(f"{dst}: folder {dst.parent} does not exist")
+    return pairs
+
+
 def cmd_pose(args):
-    from .deformer import Deformer
-    from .handles import load_pose_json, load_sel_def
-    from .mesh_io import load_mesh, save_mesh
-    from .metrics import boundary_edge_count, max_constraint_error, volume_ratio
+    from .attach import attached_normals, evaluate_anywhere, outside_rule
+    from .handles import check_handles, load_pose_json, load_sel_def
+    from .metrics import boundary_edge_count, max_constraint_error
+    from .objects import (deformer_for, load_attachment, load_object, posed_normals,
+                          save_object, shape_ratios)
     from .params import IRBFParams
 
     if bool(args.handles) == bool(args.sel or args.def_):
@@ -148,13 +177,15 @@ def cmd_pose(args):
     out = Path(args.output)
     if out.resolve() == Path(args.mesh).resolve() and not args.force:
         raise IRBFError(f"{out}: is the input mesh; choose another output (or pass --force)")
+    attach_pairs = parse_attachments(args.attach, args.mesh, out)
     timings = {}
     t = time.perf_counter()
-    V, F = load_mesh(args.mesh)
+    obj = load_object(args.mesh)
+    attached = [(load_attachment(src), dst) for src, dst in attach_pairs]
+    V, F = obj.points, obj.faces
     timings["load"] = time.perf_counter() - t
     handles = (load_pose_json(args.handles) if args.handles
                else load_sel_def(args.sel, args.def_, V.shape[0]))
-    from .handles import check_handles
     check_handles(handles, V.shape[0], source=args.handles or args.sel)
     if args.iterations < 0:
         raise IRBFError(f"--iterations must be >= 0 (got {args.iterations})")
@@ -162,7 +193,7 @@ def cmd_pose(args):
                         constraint_mode=args.constraints)
     progress = None if args.quiet else _progress_printer(sys.stderr)
     t = time.perf_counter()
-    deformer = Deformer(V, F, params, progress=progress, cache=not args.no_cache)
+    deformer = deformer_for(obj, params, progress=progress, cache=not args.no_cache)
     timings["precompute"] = time.perf_counter() - t
     deformer.set_handles(handles)
     t = time.perf_counter()
@@ -173,30 +204,55 @@ def cmd_pose(args):
     timings["solve"] = time.perf_counter() - t
     t = time.perf_counter()
     U = deformer.vertices()
+    normals = None if obj.normals is None else posed_normals(deformer, V, obj.normals)
     timings["eval"] = time.perf_counter() - t
     if not np.all(np.isfinite(U)):
         raise IRBFError(f"{args.mesh}: the solve produced non-finite positions; try soft constraints")
-    save_mesh(out, U, F)
+    save_object(out, obj, U, normals)
+    t = time.perf_counter()
+    attached_report = []
+    for a, dst in attached:
+        rule = outside_rule(deformer, a.points)
+        Ua = evaluate_anywhere(deformer, a.points)
+        Na = None if a.normals is None else attached_normals(deformer, a.points, a.normals, rule)
+        save_object(dst, a, Ua, Na)
+        attached_report.append({"input": a.path, "output": str(dst), "kind": a.kind,
+                                "points": int(a.points.shape[0]),
+                                "outside": int((~rule.inside).sum())})
+    timings["attach"] = time.perf_counter() - t
+    ratios = shape_ratios(obj, V, U, deformer)
     report = {
-        "mesh": str(args.mesh), "output": str(out),
+        "mesh": str(args.mesh), "output": str(out), "kind": obj.kind,
         "vertices": int(V.shape[0]), "faces": int(F.shape[0]),
         "centers": int(deformer.m), "spheres": int(len(deformer.spheres)),
         "distance": args.distance, "iterations": int(args.iterations),
         "constraint_mode": deformer.constraint_mode,
         "constrained_vertices": int(sum(h.vertices.size for h in handles)),
         "max_constraint_error": max_constraint_error(V, U, handles),
-        "volume_ratio": volume_ratio(V, U, F),
-        "boundary_edges": boundary_edge_count(F),
+        "volume_ratio": ratios["volume_ratio"],
+        "area_ratio": ratios["area_ratio"],
+        "flat": bool(deformer.pre.is_flat),
+        "boundary_edges": boundary_edge_count(obj.surface[1]),
         "energy": deformer.energy(),
         "params": deformer.params.to_dict(),
         "cache_hit": bool(deformer.cache_hit),
         "timings_s": timings,
     }
+    if obj.kind == "cloud":
+        report["normals_estimated"] = bool(obj.normals_estimated)
+        report["support_vertices"] = int(obj.support[0].shape[0])
+    if obj.kind == "volume":
+        report["tetrahedra"] = int(obj.tets.shape[0])
+    if attached_report:
+        report["attached"] = attached_report
     if args.report:
         from .mesh_io import atomic_write
         atomic_write(args.report, json.dumps(report, indent=2).encode())
     if not args.quiet:
-        sys.stderr.write(f"wrote {out}: volume ratio {report['volume_ratio']:.4f}, max constraint "
+        measure = (f"volume ratio {ratios['volume_ratio']:.4f}" if ratios["volume_ratio"] is not None
+                   else f"area ratio {ratios['area_ratio']:.4f}" if ratios["area_ratio"] is not None
+                   else "no volume or area to compare")
+        sys.stderr.write(f"wrote {out}: {measure}, max constraint "
                          f"error {100 * report['max_constraint_error']:.3f}% of the diagonal\n")
     return 0
 

@@ -133,6 +133,33 @@ def load_object(path, support_resolution=None):
     return PoseObject("mesh", V, F, path=str(path))
 
 
+def load_attachment(path):
+    """Read an object that rides along (:mod:`irbf_core.attach`): a mesh, a cloud or
+    tetrahedra, without a support surface (nothing is filled); a cloud keeps the normals its
+    file has, unit length, or has none."""
+    path = Path(path)
+    if not path.exists():
+        raise IRBFError(f"{path}: no such file")
+    kind = object_kind(path)
+    if kind == "volume":
+        volume = read_volume_mesh(path)
+        return PoseObject("volume", volume.points, boundary_triangles(volume.tets),
+                          tets=volume.tets, source=volume, path=str(path))
+    if kind == "cloud":
+        from .pointcloud import check_points
+
+        cloud = read_cloud(path)
+        P = check_points(cloud.points, str(path))
+        N = cloud.normals
+        if N is not None:
+            length = np.linalg.norm(N, axis=1, keepdims=True)
+            N = N / np.where(length > 0, length, 1.0)
+        return PoseObject("cloud", P, np.zeros((0, 3), dtype=np.int64), normals=N,
+                          source=cloud, path=str(path))
+    V, F = load_mesh(path)
+    return PoseObject("mesh", V, F, path=str(path))
+
+
 def cloud_object(cloud, name="point cloud", support_resolution=None):
     """A :class:`PoseObject` of a :class:`~irbf_core.cloud_io.CloudFile`: normals from the
     file (turned outwards where the winding number says they point in) or estimated and

@@ -258,10 +258,8 @@ def support_surface(P, N, A=None, resolution=SUPPORT_RESOLUTION, name="point clo
     return smooth_surface(Vs, Fs, smoothing), Fs
 
 
-def check_cloud(P, name="point cloud"):
-    """Validate cloud points ``P`` (n, 3); returns them as a float64 array or raises
-    IRBFError with one line naming ``name``: too few points, NaN, all coincident or all on one
-    plane (a flat cloud has no inside)."""
+def check_points(P, name="point cloud"):
+    """Points ``P`` (n, 3) as a float64 array, or IRBFError naming ``name``: none, or NaN."""
     P = np.ascontiguousarray(P, dtype=np.float64)
     if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] == 0:
         raise IRBFError(f"{name}: no points (expected an n x 3 array of positions)")
@@ -269,6 +267,14 @@ def check_cloud(P, name="point cloud"):
     if bad.any():
         raise IRBFError(f"{name}: {int(bad.sum())} points have NaN or infinite coordinates "
                         f"(first is point {int(np.flatnonzero(bad)[0])})")
+    return P
+
+
+def check_cloud(P, name="point cloud"):
+    """Validate the points ``P`` (n, 3) of a cloud to be filled; returns them as a float64
+    array or raises IRBFError with one line naming ``name``: no points, NaN, too few distinct
+    points, all on one plane (a flat cloud has no inside)."""
+    P = check_points(P, name)
     distinct = np.unique(P, axis=0).shape[0]
     if distinct < MIN_POINTS:
         raise IRBFError(f"{name}: {distinct} distinct points; a cloud needs at least "

@@ -184,7 +184,8 @@ def precompute(V, F, params, progress=None, density=None, support=None):
 
     t = clock()
     progress.report("volume", 0.0)
-    grid = voxelize_interior(Sn, SF, resolution=p.grid_resolution)
+    grid = voxelize_interior(Sn, SF, resolution=p.grid_resolution,
+                             no_volume=frame.rotation is not None)
     timings["volume"] = clock() - t
 
     t = clock()

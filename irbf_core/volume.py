@@ -113,7 +113,8 @@ def surface_area(V, F):
                                       np.ascontiguousarray(F, dtype=np.int64)).sum())
 
 
-def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio=0.5):
+def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio=0.5,
+                      no_volume=False):
     """Mark the voxels inside a shape.
 
     Parameters
@@ -128,6 +129,9 @@ def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio
     min_solid_ratio : float
         The shape counts as having no volume when its inside voxel volume is below
         ``min_solid_ratio * area * spacing`` (a solid thinner than about one voxel everywhere).
+    no_volume : bool
+        The shape is known to enclose nothing (a flat shape, whose plane may run through a row
+        of voxel centres, where the winding number is 1/2): a shell straight away.
 
     Returns
     -------
@@ -141,12 +145,15 @@ def voxelize_interior(V, F, resolution=64, shell_thickness=None, min_solid_ratio
     origin = lo - (shape * spacing - (hi - lo)) / 2 + 0.5 * spacing
     ijk = np.indices(shape).reshape(3, -1).T
     Q = origin + spacing * ijk
-    inside = winding_number_inside(V, F, Q).reshape(shape)
+    if no_volume:
+        inside = np.zeros(tuple(shape), dtype=bool)
+    else:
+        inside = winding_number_inside(V, F, Q).reshape(shape)
 
     thickness = 0.0
     is_shell = False
     solid_volume = inside.sum() * spacing ** 3
-    if solid_volume < min_solid_ratio * surface_area(V, F) * spacing:
+    if no_volume or solid_volume < min_solid_ratio * surface_area(V, F) * spacing:
         is_shell = True
         thickness = 1.5 * spacing if shell_thickness is None else float(shell_thickness)
         near = unsigned_distance(V, F, Q, upper_bound=2 * thickness).reshape(shape) < thickness

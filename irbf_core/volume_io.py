@@ -7,7 +7,9 @@ its own format with the same vertex count and order and the same cells.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
+import io
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,16 +34,27 @@ class VolumeFile:
         Everything the file holds (other cells, data), to write back.
     format : str
         meshio's format name.
+    options : dict
+        meshio's write options that reproduce the file (Gmsh: ``binary``).
     """
 
     points: np.ndarray
     tets: np.ndarray
     mesh: object
     format: str
+    options: dict = None
 
 
 def _ext(path):
     return Path(path).suffix.lower().lstrip(".")
+
+
+@contextlib.contextmanager
+def quiet():
+    """meshio prints warnings and errors of its own; the promise is one line of ours."""
+    sink = io.StringIO()
+    with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+        yield
 
 
 def read_volume_mesh(path):
@@ -68,11 +81,13 @@ def read_volume_mesh(path):
     if ext not in VOLUME_FORMATS:
         raise IRBFError(f"{path}: unsupported volume mesh extension '.{ext}' (use one of: "
                         + ", ".join("." + e for e in VOLUME_EXTENSIONS) + ")")
-    fmt = VOLUME_FORMATS[ext]
+    fmt, options = file_format(path)
     try:
-        mesh = meshio.read(str(path), file_format=fmt)
-    except Exception as exc:  # meshio raises many types for malformed files
-        reason = str(exc).splitlines()[0][:160] if str(exc) else type(exc).__name__
+        with quiet():
+            mesh = meshio.read(str(path), file_format="gmsh" if fmt.startswith("gmsh") else fmt)
+    except (Exception, SystemExit) as exc:  # meshio raises many types, and exits on some
+        reason = str(exc).splitlines()[0][:160] if not isinstance(exc, SystemExit) and str(exc) \
+            else f"not a {fmt} file" if isinstance(exc, SystemExit) else type(exc).__name__
         raise IRBFError(f"{path}: cannot be read as .{ext} ({reason})") from None
     blocks = [np.asarray(c.data, dtype=np.int64) for c in mesh.cells if c.type == "tetra"]
     if not blocks:
@@ -94,7 +109,23 @@ def read_volume_mesh(path):
     S = np.sort(T, axis=1)
     if np.any(S[:, 1:] == S[:, :-1]):
         raise IRBFError(f"{path}: a tetrahedron repeats a vertex")
-    return VolumeFile(P, T, mesh, fmt)
+    return VolumeFile(P, T, mesh, fmt, options)
+
+
+def file_format(path):
+    """meshio's format name and write options that reproduce the file at ``path``: a Gmsh
+    file keeps its version (2.2 or 4.1) and its binary or ASCII body."""
+    ext = _ext(path)
+    if ext != "msh":
+        return VOLUME_FORMATS[ext], {}
+    with open(path, "rb") as f:
+        head = f.read(64).split(b"\n")
+    if len(head) > 1 and head[0].strip() == b"$MeshFormat":
+        fields = head[1].split()
+        version = fields[0].decode(errors="replace") if fields else "4.1"
+        binary = len(fields) > 1 and fields[1] == b"1"
+        return ("gmsh22" if version.startswith("2") else "gmsh"), {"binary": binary}
+    return "ansys", {"binary": False}
 
 
 def boundary_triangles(T):
@@ -121,6 +152,14 @@ def tet_volumes(P, T):
     return np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) / 6.0
 
 
+def like_extension(like):
+    """The extension of the format a :class:`VolumeFile` was read in."""
+    for ext, fmt in VOLUME_FORMATS.items():
+        if fmt == like.format:
+            return ext
+    return "msh"  # gmsh22, gmsh (4.1), ansys
+
+
 def write_volume_mesh(path, points, like):
     """Write the tetrahedral mesh ``like`` (a :class:`VolumeFile`) with new ``points`` (n, 3),
     in the format of ``path``'s extension, atomically."""
@@ -138,13 +177,26 @@ def write_volume_mesh(path, points, like):
         raise IRBFError(f"{path}: {P.shape[0]} vertices for a mesh of {like.points.shape[0]}")
     mesh = copy.copy(like.mesh)
     mesh.points = P[:, :np.asarray(like.mesh.points).shape[1]].copy()
+    if ext != like_extension(like):
+        # Another format: the cells, and only the data that is not the first format's own.
+        def general(data):
+            return {k: v for k, v in data.items() if ":" not in k}
+
+        mesh = meshio.Mesh(mesh.points, like.mesh.cells, point_data=general(like.mesh.point_data),
+                           cell_data=general(like.mesh.cell_data))
     tmp = path.with_name("." + path.stem + ".writing." + ext)
     try:
-        meshio.write(str(tmp), mesh, file_format=VOLUME_FORMATS[ext])
+        fmt, options = VOLUME_FORMATS[ext], {}
+        if ext == like_extension(like):
+            fmt, options = like.format, dict(like.options or {})
+        elif ext == "msh":
+            fmt = "gmsh22"
+        with quiet():
+            meshio.write(str(tmp), mesh, file_format=fmt, **options)
         atomic_write(path, tmp.read_bytes())
     except IRBFError:
         raise
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         raise IRBFError(f"{path}: cannot write ({str(exc).splitlines()[0][:160]})") from None
     finally:
         if tmp.exists():
