@@ -300,6 +300,13 @@ def _ply_bytes(P, N, like):
     return ("\n".join(lines) + "\n").encode("ascii") + body
 
 
+def _rows(table, prefix=""):
+    """Lines of numbers (shortest round-trip digits), one per row of ``table`` (n, c)."""
+    text = np.char.mod("%.17g", np.asarray(table, dtype=np.float64))
+    lines = [" ".join(row) for row in text.tolist()]
+    return "".join(prefix + line + "\n" for line in lines)
+
+
 def _xyz_bytes(P, N, like):
     columns = [P]
     if N is not None:
@@ -307,19 +314,16 @@ def _xyz_bytes(P, N, like):
     rest = like.extra.get("columns")
     if rest is not None and rest.shape[1]:
         columns.append(rest)
-    table = np.hstack(columns)
-    return "".join(" ".join(repr(float(x)) for x in row) + "\n" for row in table).encode()
+    return _rows(np.hstack(columns)).encode()
 
 
 def _obj_bytes(P, N, like):
     colors = like.extra.get("colors")
-    out = []
-    for i, p in enumerate(P):
-        tail = "" if colors is None else " " + " ".join(repr(float(c)) for c in colors[i])
-        out.append(f"v {p[0]!r} {p[1]!r} {p[2]!r}{tail}\n")
+    table = P if colors is None else np.hstack([P, colors])
+    out = _rows(table, "v ")
     if N is not None:
-        out.extend(f"vn {n[0]!r} {n[1]!r} {n[2]!r}\n" for n in N)
-    return "".join(out).encode()
+        out += _rows(N, "vn ")
+    return out.encode()
 
 
 def _off_bytes(P, N, like):
@@ -333,6 +337,4 @@ def _off_bytes(P, N, like):
     table[:, :3] = P
     if has_n and N is not None:
         table[:, 3:6] = N
-    lines = [head, f"{P.shape[0]} 0 0"]
-    lines.extend(" ".join(repr(float(x)) for x in row) for row in table)
-    return ("\n".join(lines) + "\n").encode()
+    return (f"{head}\n{P.shape[0]} 0 0\n" + _rows(table)).encode()

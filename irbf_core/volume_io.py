@@ -192,7 +192,13 @@ def write_volume_mesh(path, points, like):
         elif ext == "msh":
             fmt = "gmsh22"
         with quiet():
-            meshio.write(str(tmp), mesh, file_format=fmt, **options)
+            try:
+                meshio.write(str(tmp), mesh, file_format=fmt, **options)
+            except (KeyError, ValueError):
+                # meshio cannot write back every tag set it reads (Gmsh 4.1 entities): the
+                # vertices and cells, without the format's tags.
+                meshio.write(str(tmp), meshio.Mesh(mesh.points, mesh.cells), file_format=fmt,
+                             **options)
         atomic_write(path, tmp.read_bytes())
     except IRBFError:
         raise

@@ -57,3 +57,28 @@ def thin_limbed():
     from irbf_core.shapes import quadruped
 
     return quadruped(7, faces=12000, leg_radius=0.035, tail_radius=0.02)
+
+
+def tet_box(n=4, size=(0.6, 0.6, 2.0)):
+    """A box of tetrahedra (P (v, 3), T (t, 4)): an n x n x 3n grid of cubes, six positively
+    oriented tetrahedra each (Kuhn's split)."""
+    axes = [np.linspace(-s / 2, s / 2, k + 1) for s, k in zip(size, (n, n, 3 * n))]
+    grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1)
+    idx = np.arange(grid[..., 0].size).reshape(grid.shape[:3])
+    P = grid.reshape(-1, 3)
+    corners = np.stack([idx[i:idx.shape[0] - 1 + i, j:idx.shape[1] - 1 + j, k:idx.shape[2] - 1 + k].ravel()
+                        for i in (0, 1) for j in (0, 1) for k in (0, 1)], axis=1)
+    paths = [(0, 1, 3, 7), (0, 1, 5, 7), (0, 2, 3, 7), (0, 2, 6, 7), (0, 4, 5, 7), (0, 4, 6, 7)]
+    T = np.vstack([corners[:, list(p)] for p in paths])
+    a, b, c, d = (P[T[:, i]] for i in range(4))
+    negative = np.einsum("ij,ij->i", b - a, np.cross(c - a, d - a)) < 0
+    T[negative] = T[negative][:, [0, 2, 1, 3]]
+    return P, T
+
+
+def sampled_cloud(V, F, count, seed=0):
+    """``count`` area-uniform random points (count, 3) of the surface (V, F)."""
+    import igl
+
+    _, _, P = igl.random_points_on_mesh(count, V, F, seed=seed)
+    return np.asarray(P, dtype=np.float64)

@@ -121,10 +121,51 @@ def test_errors_are_one_line_without_traceback(capsule_files, tmp_path, case):
 
 def test_unsupported_extension_is_named(capsule_files, tmp_path, capsys):
     mesh, pose, *_ = capsule_files
+    other = tmp_path / "mesh.dat"
+    other.write_text("1 2 3\n")
+    assert main(["pose", str(other), "--handles", str(pose), "-o", str(tmp_path / "o.obj")]) == 2
+    assert "unsupported extension '.dat'" in capsys.readouterr().err
+
+
+def test_a_one_point_cloud_is_a_one_line_error(capsule_files, tmp_path, capsys):
+    mesh, pose, *_ = capsule_files
     other = tmp_path / "mesh.xyz"
     other.write_text("1 2 3\n")
     assert main(["pose", str(other), "--handles", str(pose), "-o", str(tmp_path / "o.obj")]) == 2
-    assert "unsupported extension '.xyz'" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "mesh.xyz: 1 distinct points" in err[0]
+
+
+def test_attach_writes_every_object_moved_by_the_map(capsule_files, tmp_path):
+    mesh, pose, V, F, bottom, top = capsule_files
+    inner = V * [0.5, 0.5, 0.9]           # a smaller copy inside the capsule
+    save_mesh(tmp_path / "inner.obj", inner, F)
+    np.savetxt(tmp_path / "halo.xyz", V * 1.2)  # points outside it
+    report = tmp_path / "report.json"
+    args = ["pose", str(mesh), "--handles", str(pose), "--centers", "60", "--iterations", "30",
+            "--attach", f"{tmp_path / 'inner.obj'}:{tmp_path / 'inner-posed.ply'}",
+            "--attach", f"{tmp_path / 'halo.xyz'}:{tmp_path / 'halo-posed.xyz'}",
+            "--report", str(report), "--quiet", "-o", str(tmp_path / "posed.obj")]
+    assert main(args) == 0
+    U, F2 = load_mesh(tmp_path / "inner-posed.ply")
+    assert U.shape == inner.shape and np.array_equal(F2, F)
+    halo = np.loadtxt(tmp_path / "halo-posed.xyz")
+    assert halo.shape == V.shape and np.all(np.isfinite(halo))
+    r = json.loads(report.read_text())
+    assert [a["points"] for a in r["attached"]] == [V.shape[0]] * 2
+    assert r["attached"][0]["outside"] == 0 and r["attached"][1]["outside"] == V.shape[0]
+    # the translation of the top moves the inner copy's top and the halo's top along
+    assert (U[top, 0] - inner[top, 0]).mean() > 0.3 and (halo[top, 0] - 1.2 * V[top, 0]).mean() > 0.3
+
+
+def test_attach_refuses_to_overwrite_an_input(capsule_files, tmp_path, capsys):
+    mesh, pose, *_ = capsule_files
+    args = ["pose", str(mesh), "--handles", str(pose), "--attach", f"{mesh}:{mesh}",
+            "-o", str(tmp_path / "o.obj")]
+    assert main(args) == 2
+    assert "is an input" in capsys.readouterr().err
+    assert main(args[:3] + [str(pose), "--attach", "nocolon", "-o", str(tmp_path / "o.obj")]) == 2
+    assert "give IN:OUT" in capsys.readouterr().err
 
 
 def test_input_mesh_is_not_overwritten(capsule_files, capsys):
