@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .basis import evaluate
 from .proxy import JACOBIAN_STEP, jacobian_points
 from .volume import unsigned_distance, winding_number_inside
 
@@ -60,28 +61,6 @@ class OutsideRule:
     inside: np.ndarray
     anchors: np.ndarray
 
-    def queries(self, step):
-        """Every point whose image the rule needs (user's frame): the inside points, the
-        anchors, then the anchors' six central-difference neighbours (:func:`jacobian_points`)."""
-        return np.vstack([self.points[self.inside], self.anchors,
-                          jacobian_points(self.anchors, step)])
-
-    def combine(self, images, step):
-        """Positions (k, 3) from the images of :meth:`queries` (same order)."""
-        k_in = int(self.inside.sum())
-        k_out = self.anchors.shape[0]
-        out = np.empty_like(self.points)
-        out[self.inside] = images[:k_in]
-        if k_out:
-            at = images[k_in:k_in + k_out]
-            moved = images[k_in + k_out:]
-            plus = moved[:3 * k_out].reshape(3, k_out, 3)
-            minus = moved[3 * k_out:].reshape(3, k_out, 3)
-            J = np.transpose((plus - minus) / (2.0 * step), (1, 2, 0))  # (k_out, 3, 3)
-            offset = self.points[~self.inside] - self.anchors
-            out[~self.inside] = at + np.einsum("kij,kj->ki", J, offset)
-        return out
-
 
 def outside_rule(deformer, points):
     """The :class:`OutsideRule` of points (k, 3) of the user's frame."""
@@ -96,12 +75,36 @@ def outside_rule(deformer, points):
     return OutsideRule(P, inside, anchors)
 
 
-def evaluate_anywhere(deformer, points):
+def extension_rows(deformer, rule, step=JACOBIAN_STEP):
+    """Reduced RBF rows (k, r) float64 whose map is the outside rule.
+
+    The extension ``T(q) + J(q) (p - q)`` is linear in the coefficients: its affine part is
+    the affine part at ``p`` itself, and its RBF part has the row ``phi(q) + sum_i (p - q)_i
+    d phi(q) / d x_i``, the derivatives by central differences of the rows (``step`` in the
+    unit frame). Inside points have their own rows. So each point costs one row, whatever
+    side of the surface it is on, and a frame one product (:func:`attachment_tracker`).
+    """
+    frame = deformer.frame
+    Pn = frame.to_unit(rule.points)
+    rows = np.empty((Pn.shape[0], deformer.rank))
+    if rule.inside.any():
+        rows[rule.inside] = deformer._exact_rows(Pn[rule.inside])
+    if rule.anchors.shape[0]:
+        Qn = frame.to_unit(rule.anchors)
+        k = Qn.shape[0]
+        R = deformer._exact_rows(np.vstack([Qn, jacobian_points(Qn, step)]))
+        plus, minus = R[k:4 * k].reshape(3, k, -1), R[4 * k:].reshape(3, k, -1)
+        offset = Pn[~rule.inside] - Qn
+        rows[~rule.inside] = R[:k] + np.einsum("ikr,ki->kr", (plus - minus) / (2.0 * step), offset)
+    return rows
+
+
+def evaluate_anywhere(deformer, points, rule=None):
     """Posed positions (k, 3) of any points (k, 3) of the user's frame: the map inside the
     shape, the first-order extension from the nearest surface point outside it."""
-    rule = outside_rule(deformer, points)
-    step = JACOBIAN_STEP * deformer.frame.scale
-    return rule.combine(deformer.evaluate(rule.queries(step)), step)
+    rule = outside_rule(deformer, points) if rule is None else rule
+    rows = extension_rows(deformer, rule)
+    return deformer.frame.from_unit(evaluate(deformer.frame.to_unit(rule.points), rows, deformer.X))
 
 
 def attached_normals(deformer, points, normals, rule=None):
@@ -116,15 +119,16 @@ def attached_normals(deformer, points, normals, rule=None):
     return posed_normals(deformer, at, normals)
 
 
-def attachment_tracker(deformer, points):
+def attachment_tracker(deformer, points, dtype=np.float64):
     """A callable giving the current positions (k, 3) of fixed points (k, 3) of the user's
-    frame under the deformer's current map, inside or outside the shape; the basis rows are
-    computed once, so each call is one product (the editor's per-frame path)."""
+    frame under the deformer's current map, inside or outside the shape: one row per point
+    (:func:`extension_rows`), computed once, so each call is one product (the editor's
+    per-frame path; ``dtype=float32`` halves its memory)."""
     rule = outside_rule(deformer, points)
-    step = JACOBIAN_STEP * deformer.frame.scale
-    images = deformer.point_tracker(rule.queries(step))
+    rows = extension_rows(deformer, rule).astype(dtype)
+    Pn = deformer.frame.to_unit(rule.points)
 
     def positions():
-        return rule.combine(images(), step)
+        return deformer.frame.from_unit(evaluate(Pn, rows, deformer.X, exact=False))
 
     return positions

@@ -213,7 +213,7 @@ def cmd_pose(args):
     attached_report = []
     for a, dst in attached:
         rule = outside_rule(deformer, a.points)
-        Ua = evaluate_anywhere(deformer, a.points)
+        Ua = evaluate_anywhere(deformer, a.points, rule)
         Na = None if a.normals is None else attached_normals(deformer, a.points, a.normals, rule)
         save_object(dst, a, Ua, Na)
         attached_report.append({"input": a.path, "output": str(dst), "kind": a.kind,

@@ -87,11 +87,9 @@ def has_faces(path):
                 return int(parts[2]) > 0
         return False
     if ext == "obj":
-        with open(path, "rb") as f:
-            for line in f:
-                if line.startswith(b"f ") or line.startswith(b"f\t"):
-                    return True
-        return False
+        import re
+
+        return re.search(rb"(?:^|\n)[ \t]*f[ \t]", path.read_bytes()) is not None
     if ext == "off":
         tokens = _off_tokens(path)
         return tokens is None or len(tokens) < 4 or _int(tokens[2]) != 0

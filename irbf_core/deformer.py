@@ -434,15 +434,19 @@ def validate_points_and_support(V, F, support, name="points"):
     return V, F, (Vs, Fs)
 
 
-def warm_cache(V, F, params=None, cache=True, progress=None, density=None):
-    """Compute the precomputation of (V, F) with ``params`` into the on-disk cache (nothing to
-    do when it is there already); for background processes that get methods ready ahead.
+def warm_cache(V, F, params=None, cache=True, progress=None, density=None, support=None):
+    """Compute the precomputation of (V, F) with ``params`` (and a support surface, see
+    :class:`Deformer`) into the on-disk cache (nothing to do when it is there already); for
+    background processes that get methods ready ahead.
 
     Returns
     -------
     bool
         True when the entry was already in the cache.
     """
-    V, F = validate_mesh(V, F)
+    if support is None:
+        V, F = validate_mesh(V, F)
+    else:
+        V, F, support = validate_points_and_support(V, F, support)
     params = (params or IRBFParams()).check()
-    return precompute_cached(V, F, params, progress, density, cache).cache_hit
+    return precompute_cached(V, F, params, progress, density, cache, support).cache_hit

@@ -70,12 +70,14 @@ class VertexStretch:
     Parameters
     ----------
     V_rest : (n, 3) float array
-    F : (f, 3) int array
+    F : (f, 3) int array or None
+    edges : (e, 2) int array or None
+        The edges to measure instead of the mesh's (a cloud's :func:`neighbour_edges`).
     """
 
-    def __init__(self, V_rest, F):
+    def __init__(self, V_rest, F, edges=None):
         self.V_rest = np.asarray(V_rest, dtype=np.float64)
-        self.edges = unique_edges(F)
+        self.edges = unique_edges(F) if edges is None else np.asarray(edges, dtype=np.int64)
         ends = self.edges.reshape(-1)
         self._order = np.argsort(ends, kind="stable")
         sorted_ends = ends[self._order]
@@ -90,3 +92,24 @@ class VertexStretch:
         if per_end.size:
             out[self._vertices] = np.maximum.reduceat(per_end, self._starts)
         return out
+
+
+def neighbour_edges(P, k=8):
+    """Edges (e, 2) from every point of ``P`` (n, 3) to its ``k`` nearest other points, each
+    pair once; coincident points are skipped (their distance cannot stretch)."""
+    from scipy.spatial import cKDTree
+
+    P = np.asarray(P, dtype=np.float64)
+    k = max(1, min(int(k), P.shape[0] - 1))
+    dist, idx = cKDTree(P).query(P, k + 1)
+    rows = np.repeat(np.arange(P.shape[0]), k)
+    cols = idx[:, 1:].reshape(-1)
+    keep = dist[:, 1:].reshape(-1) > 0
+    pairs = np.sort(np.column_stack([rows[keep], cols[keep]]), axis=1)
+    return np.unique(pairs, axis=0)
+
+
+def neighbour_stretch(P_rest, P_posed, k=8):
+    """Per point (n,) the largest stretch ``max(d'/d, d/d')`` of its distances to its ``k``
+    nearest neighbours at rest (the measure of spikes in a posed cloud)."""
+    return VertexStretch(P_rest, None, edges=neighbour_edges(P_rest, k))(P_posed)

@@ -42,6 +42,32 @@ def demo_mesh_path(name="creature"):
     return out
 
 
+def point_radius(P):
+    """Radius of drawn points, relative to the scene (Polyscope's unit): about half the
+    spacing of ``P`` (n, 3), so a cloud reads as a surface without its points merging."""
+    P = np.asarray(P, dtype=np.float64)
+    if P.shape[0] < 2:
+        return 0.005
+    from scipy.spatial import cKDTree
+
+    sample = P[:: max(1, P.shape[0] // 2000)]
+    spacing = float(np.median(cKDTree(P).query(sample, 2)[0][:, 1]))
+    diagonal = float(np.linalg.norm(np.ptp(P, axis=0))) or 1.0
+    return float(np.clip(0.6 * spacing / diagonal, 0.0008, 0.01))
+
+
+def plane_view(model):
+    """``(look, up)`` of a camera facing a flat shape's plane (looking against its normal,
+    an in-plane axis up), or None for a solid."""
+    from irbf_core import planar_axes
+
+    plane = model.flat_plane()
+    if plane is None:
+        return None
+    R = planar_axes(plane[0])
+    return -R[2], R[1]
+
+
 class EditorView:
     """Polyscope structures, gizmos and the panels for one :class:`EditorModel`."""
 
@@ -49,7 +75,7 @@ class EditorView:
         self.model = model
         self.expand_all = False       # open every panel section (tests, screenshots)
         self.open_sections = {}       # section title -> open (tests, screenshots)
-        self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "",
+        self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "", "attach": "",
                        "pose_name": "", "animation": "", "plane": (0.0, 1.0, 0.0, 0.0)}
         self._pending = {}            # slider values not yet applied (applied on release)
         self.drawn_version = -1
@@ -63,6 +89,7 @@ class EditorView:
         self.trackers = None
         self._spheres_key = None
         self._compare_drawn = None     # (compare_version, layout) drawn
+        self._attached_drawn = None    # names of the attached objects drawn
         self.compare_offset = np.zeros(3)
         self.frame_count = 0
         self._drawn_pose = -1
@@ -79,9 +106,14 @@ class EditorView:
         if self.drawn_mesh is not m.V:
             ps.remove_all_structures()
             self._remove_gizmos()
-            self.mesh = ps.register_surface_mesh("shape", m.V, m.F, smooth_shade=True,
-                                                 color=tuple(colors.BASE_COLOR))
+            if m.is_cloud:
+                self.mesh = ps.register_point_cloud("shape", m.V, radius=point_radius(m.V),
+                                                    color=tuple(colors.BASE_COLOR))
+            else:
+                self.mesh = ps.register_surface_mesh("shape", m.V, m.F, smooth_shade=True,
+                                                     color=tuple(colors.BASE_COLOR))
             self.drawn_mesh = m.V
+            self._attached_drawn = None
             self.trackers = None
             self._spheres_key = None  # remove_all_structures dropped the point clouds
             self._compare_drawn = None
@@ -105,6 +137,42 @@ class EditorView:
             self._draw_colors()
         self._draw_spheres(pose_changed)
         self._draw_compare()
+        self._draw_attached(pose_changed)
+
+    def update_shape(self, P):
+        """Move the drawn shape's points (mesh vertices or cloud points) to ``P`` (n, 3)."""
+        if self.model.is_cloud:
+            self.mesh.update_point_positions(P)
+        else:
+            self.mesh.update_vertex_positions(P)
+
+    def _draw_attached(self, pose_changed=False):
+        """The attached objects, as meshes or points, where the pose puts them."""
+        import polyscope as ps
+
+        m = self.model
+        names = [f"attached {k}: {Path(a.path).name}" for k, a in enumerate(m.attached)]
+        if names != self._attached_drawn:
+            for name in self._attached_drawn or []:
+                if ps.has_surface_mesh(name):
+                    ps.remove_surface_mesh(name)
+                if ps.has_point_cloud(name):
+                    ps.remove_point_cloud(name)
+            for name, a, P in zip(names, m.attached, m.attached_posed):
+                if a.faces.size:
+                    ps.register_surface_mesh(name, P, a.faces, smooth_shade=True,
+                                             color=tuple(colors.ATTACHED_COLOR))
+                else:
+                    ps.register_point_cloud(name, P, radius=point_radius(a.points),
+                                            color=tuple(colors.ATTACHED_COLOR))
+            self._attached_drawn = names
+            return
+        if pose_changed:
+            for name, a, P in zip(names, m.attached, m.attached_posed):
+                if a.faces.size:
+                    ps.get_surface_mesh(name).update_vertex_positions(P)
+                else:
+                    ps.get_point_cloud(name).update_point_positions(P)
 
     def colors_key(self):
         """What the vertex colours depend on besides the pose."""
@@ -219,10 +287,16 @@ class EditorView:
         if self._compare_drawn is None or self._compare_drawn[1:] != state[1:] \
                 or not ps.has_surface_mesh("compare"):
             label = m.display.compare_method
-            mesh = ps.register_surface_mesh("compare", P + offset, m.F, smooth_shade=True,
-                                            color=(0.55, 0.7, 0.95))
+            if m.is_cloud:
+                mesh = ps.register_point_cloud("compare", P + offset, radius=point_radius(m.V),
+                                               color=(0.55, 0.7, 0.95))
+            else:
+                mesh = ps.register_surface_mesh("compare", P + offset, m.F, smooth_shade=True,
+                                                color=(0.55, 0.7, 0.95))
             mesh.set_transparency(0.4 if layout == "ghost" else 1.0)
             log.info("showing the %s pose %s", label, layout)
+        elif m.is_cloud:
+            ps.get_point_cloud("compare").update_point_positions(P + offset)
         else:
             ps.get_surface_mesh("compare").update_vertex_positions(P + offset)
         self._compare_drawn = state
@@ -282,6 +356,7 @@ class EditorView:
             return
         if reset_orientation:
             ps.reset_camera_to_home_view()
+        facing = plane_view(m)
         P = m.posed if m.posed is not None else m.V
         if m.compare_posed is not None and m.display.compare_layout == "beside" \
                 and m.display.compare_method is not None:
@@ -291,9 +366,11 @@ class EditorView:
         lo, hi = P.min(axis=0), P.max(axis=0)
         cam = ps.get_view_camera_parameters()
         W, H = self.layout.width, self.layout.height
+        look, up = (cam.get_look_dir(), cam.get_up_dir()) if facing is None or not reset_orientation \
+            else facing
         position, target, up = window.framing_camera(
-            (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0, cam.get_look_dir(),
-            cam.get_up_dir(), self.layout.viewport, (W, H), ps.get_vertical_fov_degrees())
+            (lo + hi) / 2.0, float(np.linalg.norm(hi - lo)) / 2.0, look, up,
+            self.layout.viewport, (W, H), ps.get_vertical_fov_degrees())
         ps.look_at_dir(position, target, up)
 
     # ------------------------------------------------------------------ per frame
@@ -334,7 +411,7 @@ class EditorView:
         pose_changed = self._drawn_pose != m.pose_version and m.posed is not None \
             and self.drawn_mesh is m.V
         if pose_changed:
-            self.mesh.update_vertex_positions(m.posed)
+            self.update_shape(m.posed)
             self._drawn_pose = m.pose_version
             if self.frame_count % 10 == 0:
                 m.update_stats()

@@ -31,6 +31,8 @@ def heat_range(values):
     return 1.0, max(hi, 1.05)
 
 BASE_COLOR = np.array([0.85, 0.78, 0.62])
+#: Attached objects (eyes, clothes, a copy) that ride along: a cool grey-blue.
+ATTACHED_COLOR = np.array([0.55, 0.62, 0.72])
 HANDLE_COLOR = np.array([0.95, 0.45, 0.1])
 SELECTED_COLOR = np.array([1.0, 0.85, 0.1])
 ANCHOR_COLOR = np.array([0.15, 0.3, 0.85])

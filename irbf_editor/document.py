@@ -105,6 +105,8 @@ class Document:
     fps : float
         Frames per second of the timeline (stepping, playback, export).
     next_uid : int
+    attachments : list of str
+        Paths of the meshes and clouds that ride along with the shape.
     """
 
     params: IRBFParams = field(default_factory=IRBFParams)
@@ -119,6 +121,7 @@ class Document:
     density: np.ndarray | None = None
     fps: float = 30.0
     next_uid: int = 1
+    attachments: list = field(default_factory=list)
 
     def copy(self):
         return copy.deepcopy(self)

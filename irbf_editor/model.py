@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, Handle, IRBFError, IRBFParams,
+from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IRBFError, IRBFParams,
+                       attachment_tracker, neighbour_edges,
                        SurfaceGraph, VertexStretch, bake, default_region_radius, detect_symmetry,
                        frame_path, geodesic_disc, grow_region, is_sequence_pattern, mirror_map, mirror_plane,
                        mirror_region, nudge, part_at, reflect_transform, save_mesh, save_pose_json,
@@ -74,6 +75,10 @@ class EditorModel:
         self.iterations_per_frame = ITERATIONS_PER_FRAME
         self.mesh_path = None
         self.V = self.F = None
+        self.object = None          # the PoseObject (mesh, cloud or tetrahedra) being posed
+        self.attached = []          # PoseObjects that ride along (the document lists their paths)
+        self.attached_posed = []    # (k, 3) float32 positions of each, under the current pose
+        self._attach_trackers = None  # (deformer, [tracker per attached object])
         self.deformer = None
         self._deformer_key = None   # precompute key of the installed deformer
         self._target_key = None     # the key the document asks for
@@ -177,23 +182,30 @@ class EditorModel:
 
     # ------------------------------------------------------------------ mesh and precompute
     def open_mesh(self, path):
-        """Open a mesh file; on a bad file the current scene stays and IRBFError says why.
-        An autosaved session of this mesh is offered for restoring (``restore_offer``)."""
-        from irbf_core import load_mesh
+        """Open a mesh, a point cloud or a tetrahedral mesh (:func:`irbf_core.objects.load_object`);
+        on a bad file the current scene stays and IRBFError says why. An autosaved session of
+        this object is offered for restoring (``restore_offer``)."""
+        from irbf_core import load_object
 
-        V, F = load_mesh(path)
+        obj = load_object(path)
         self.autosave(force=True)  # the session being left
         self.doc = Document(params=self.doc.params)
-        self._set_mesh(V, F, str(path))
+        self.attached = []
+        self._set_mesh(obj.points, obj.faces, str(path), obj)
         self.history.clear()
-        self._say(f"opened {path}: {V.shape[0]} vertices")
+        self._say(f"opened {path}: {obj.describe()}")
         self._autosaved_version = self.version
         candidate = self.autosave_path()
         self.restore_offer = candidate if candidate is not None and candidate.exists() else None
 
-    def _set_mesh(self, V, F, path):
+    def _set_mesh(self, V, F, path, obj=None):
+        from irbf_core import PoseObject
+
         self.mesh_path = path
         self.V, self.F = V, F
+        self.object = obj if obj is not None else PoseObject("mesh", V, F, path=str(path))
+        self._attach_trackers = None
+        self.attached_posed = [a.points.astype(np.float32) for a in self.attached]
         self.selected_sphere = -1
         self.posed = V.astype(np.float32)
         self.pose_version += 1
@@ -233,7 +245,7 @@ class EditorModel:
             return
         params = replace(self.doc.params)
         self.precomputer.start("main", key, self.V, self.F, params, self._density_for(params),
-                               self.cache)
+                               self.cache, support=self.object.support)
         if not self.background:
             self.poll()
 
@@ -307,7 +319,8 @@ class EditorModel:
             key = precompute_key(params, self.doc.density)
             if key == self._deformer_key or key in self._deformers:
                 continue
-            self.warmer.schedule(key, self.V, self.F, params, self._density_for(params))
+            self.warmer.schedule(key, self.V, self.F, params, self._density_for(params),
+                                 support=self.object.support)
 
     def method_status(self, name):
         """How far distance method ``name`` is: 'in use', 'loading', 'ready' (in memory or in
@@ -369,6 +382,8 @@ class EditorModel:
         solve_changed = doc.params != self.doc.params
         self.doc = doc
         self.doc.selected_handle = min(self.doc.selected_handle, len(self.doc.handles) - 1)
+        if [a.path for a in self.attached] != self.doc.attachments:
+            self._load_attached()
         self._sync_deformer()
         if solve_changed and self.deformer is not None:
             self.deformer.set_params(**{k: getattr(self.doc.params, k) for k in SOLVE_KEYS})
@@ -666,7 +681,8 @@ class EditorModel:
             self.distortion = None
             return
         if self._stretch is None:
-            self._stretch = VertexStretch(self.V, self.F)
+            edges = neighbour_edges(self.V) if self.is_cloud else None
+            self._stretch = VertexStretch(self.V, self.F, edges=edges)
         self.distortion = self._stretch(self.posed)
 
 
@@ -675,8 +691,19 @@ class EditorModel:
         """The surface graph of the mesh (built on first use)."""
         self._require_mesh()
         if self._graph is None:
-            self._graph = SurfaceGraph(self.V, self.F)
+            self._graph = CloudGraph(self.V) if self.is_cloud else SurfaceGraph(self.V, self.F)
         return self._graph
+
+    @property
+    def is_cloud(self):
+        """Whether a point cloud is open (drawn as points, regions along its neighbour graph)."""
+        return self.object is not None and self.object.kind == "cloud"
+
+    def flat_plane(self):
+        """``(normal, point)`` of the plane of a flat shape, or None."""
+        from irbf_core import flat_plane
+
+        return None if self.V is None or self.is_cloud else flat_plane(self.V)
 
     def region_radius(self, point=None):
         """Geodesic radius of a clicked handle: the display setting (a fraction of the
@@ -704,6 +731,9 @@ class EditorModel:
         """A handle of the whole part (limb, tail, head) under ``point``: cut where it is
         narrowest for its size (:func:`irbf_core.part_at`)."""
         self._require_mesh()
+        if self.is_cloud:
+            raise IRBFError("a point cloud has no surface to cut a part from: Shift+click or "
+                            "paint a region instead")
         vertices = part_at(self.graph(), self._rest_point(point))
         self._record()
         return self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ")
@@ -816,7 +846,7 @@ class EditorModel:
     def detect_symmetry(self):
         """Find the shape's mirror plane (principal planes refined by ICP) and use it."""
         self._require_mesh()
-        p, error = detect_symmetry(self.V, self.F)
+        p, error = detect_symmetry(*self.object.surface)
         self._record()
         self.doc.symmetry = p
         self._mirror = None
@@ -1088,6 +1118,7 @@ class EditorModel:
         d.solve(self.iterations_per_frame)
         t1 = time.perf_counter()
         self.posed = d.display_vertices()
+        self._pose_attached(d)
         self.pose_version += 1
         t2 = time.perf_counter()
         self.stats["solve_ms"] = 1e3 * (t1 - t)
@@ -1161,15 +1192,110 @@ class EditorModel:
         pending, self.pending_save = self.pending_save, None
         self._say("save cancelled" if pending is not None else "nothing to cancel")
 
+    def _own_extension(self, obj):
+        """The extension a posed object is saved with by default: a cloud's or a tetrahedral
+        mesh's own format, OBJ for a mesh."""
+        return Path(obj.path).suffix.lower() if obj.kind != "mesh" and obj.path else ".obj"
+
     def save_posed(self, path=None, overwrite_input=False):
-        """Write the posed mesh (format by extension) in the save folder, atomically; never over
-        the input mesh unless asked; over another existing file only once confirmed."""
+        """Write the posed mesh, cloud (normals turned, attributes kept) or tetrahedra (format
+        by extension) in the save folder, atomically, and every attached object posed beside
+        it (``NAME-posed`` in its own format); never over an input unless asked; over another
+        existing file only once confirmed."""
+        from irbf_core import attached_normals, evaluate_anywhere, posed_normals, save_object
+
         self._require_mesh()
-        target = saving.save_target(path, self.save_folder, f"{self.stem()}-posed.obj")
-        if self.mesh_path and target.resolve() == Path(self.mesh_path).resolve() and not overwrite_input:
+        obj = self.object
+        target = saving.save_target(path, self.save_folder,
+                                    f"{self.stem()}-posed{self._own_extension(obj)}")
+        inputs = {Path(p).resolve() for p in [self.mesh_path, *self.doc.attachments] if p}
+        if target.resolve() in inputs and not overwrite_input:
             raise IRBFError(f"{target}: is the input mesh; save under another name")
-        U, F = self.posed_vertices(), self.F
-        return self._save("posed mesh", target, lambda: save_mesh(target, U, F))
+        U = self.posed_vertices()
+        d = self.deformer if self.doc.handles else None
+        normals = obj.normals
+        if normals is not None and d is not None:
+            normals = posed_normals(d, obj.points, normals)
+        extras = []
+        for a in self.attached:
+            out = target.parent / f"{Path(a.path).stem}-posed{self._own_extension(a)}"
+            if out.resolve() in inputs or out.resolve() == target.resolve():
+                raise IRBFError(f"{out}: would overwrite an input; rename the attached object")
+            Ua = a.points.copy() if d is None else evaluate_anywhere(d, a.points)
+            Na = a.normals if a.normals is None or d is None else attached_normals(d, a.points, a.normals)
+            extras.append((out, a, Ua, Na))
+
+        def write():
+            save_object(target, obj, U, normals)
+            for out, a, Ua, Na in extras:
+                save_object(out, a, Ua, Na)
+
+        kind = {"mesh": "posed mesh", "cloud": "posed cloud", "volume": "posed tetrahedra"}[obj.kind]
+        return self._save(kind + (f" and {len(extras)} attached" if extras else ""), target, write)
+
+    # ------------------------------------------------------------------ attached objects
+    def attach(self, path):
+        """Add a mesh, cloud or tetrahedral mesh that rides along with the shape (eyes,
+        clothes, a high-resolution copy): moved by the map inside the shape and by its
+        first-order extension outside (:mod:`irbf_core.attach`), saved with the pose."""
+        from irbf_core import load_attachment
+
+        self._require_mesh()
+        path = str(path).strip()
+        if not path:
+            raise IRBFError("type the path of a mesh or cloud to attach")
+        if self.mesh_path and Path(path).resolve() == Path(self.mesh_path).resolve():
+            raise IRBFError(f"{path}: is the shape itself")
+        if any(Path(path).resolve() == Path(p).resolve() for p in self.doc.attachments):
+            raise IRBFError(f"{path}: is attached already")
+        obj = load_attachment(path)
+        self._record()
+        self.doc.attachments.append(path)
+        self._load_attached()
+        self._changed(topology=False)
+        self._say(f"attached {Path(path).name}: {obj.describe()}")
+
+    def detach(self, k):
+        """Remove attached object k."""
+        if not 0 <= k < len(self.doc.attachments):
+            raise IRBFError(f"no attached object {k}")
+        self._record()
+        name = Path(self.doc.attachments.pop(k)).name
+        self._load_attached()
+        self._changed(topology=False)
+        self._say(f"detached {name}")
+
+    def _load_attached(self):
+        """Read the document's attached objects (those already read are kept); one that can no
+        longer be read is dropped from the list, and the status line says so."""
+        from irbf_core import load_attachment
+
+        known = {a.path: a for a in self.attached}
+        kept, missing = [], []
+        for path in self.doc.attachments:
+            try:
+                kept.append(known[path] if path in known else load_attachment(path))
+            except IRBFError as exc:
+                missing.append(str(exc))
+        if missing:
+            self.doc.attachments = [a.path for a in kept]
+            self.report_error(f"attached objects not found: {'; '.join(missing)}")
+        self.attached = kept
+        self._attach_trackers = None
+        self.attached_posed = [a.points.astype(np.float32) for a in kept]
+        if self.deformer is not None and self.doc.handles:
+            self._pose_attached(self.deformer)
+        return missing
+
+    def _pose_attached(self, d):
+        """Positions of the attached objects under ``d``'s current map (rows built once per
+        deformer, then one product each)."""
+        if not self.attached:
+            return
+        if self._attach_trackers is None or self._attach_trackers[0] is not d:
+            self._attach_trackers = (d, [attachment_tracker(d, a.points, np.float32)
+                                         for a in self.attached])
+        self.attached_posed = [track().astype(np.float32) for track in self._attach_trackers[1]]
 
     def save_session(self, path=None):
         self._require_mesh()
@@ -1192,6 +1318,8 @@ class EditorModel:
         self._require_mesh()
         if self.deformer is None:
             raise IRBFError("wait for the precomputation to finish")
+        if self.is_cloud:
+            raise IRBFError("an animation is exported as meshes; a point cloud has no triangles")
         anim = timeline.animation(self.doc)
         target = saving.save_target(path, self.save_folder, f"{self.stem()}-animation.glb")
         sequence = is_sequence_pattern(target)
@@ -1239,14 +1367,18 @@ class EditorModel:
         return self.open_mesh(path)
 
     def load_session(self, path):
-        """Open a session: its mesh (checked against the stored hash) and its document. A bad
-        file leaves the current scene as it was."""
-        mesh, V, F, doc, pending = session.read_session(path)
+        """Open a session: its mesh, cloud or tetrahedra (checked against the stored hash),
+        its document and its attached objects. A bad file leaves the current scene as it was."""
+        mesh, obj, doc, pending = session.read_session_object(path)
         self.autosave(force=True)
         self.doc = doc
         self._pending_scales = pending
-        self._set_mesh(V, F, mesh)
+        self.attached = []
+        self._set_mesh(obj.points, obj.faces, mesh, obj)
+        missing = self._load_attached()
         self.history.clear()
         self._changed()
         self._autosaved_version = self.version
         self._say(f"opened session {path}")
+        if missing:
+            self.report_error(f"attached objects not found: {'; '.join(missing)}")

@@ -161,7 +161,7 @@ def file_section(view):
     import polyscope.imgui as psim
 
     m = view.model
-    path_field(view, "open", "mesh or session to open")
+    path_field(view, "open", "mesh, cloud, tetrahedra or session to open")
     if psim.Button("Open"):
         try_command(m, m.open_path, view.fields["open"])
     psim.TextWrapped(f"Saves go to: {m.save_folder}")
@@ -169,7 +169,8 @@ def file_section(view):
     if psim.Button("Use this folder"):
         try_command(m, m.set_save_folder, view.fields["save_folder"])
     stem = m.stem() if m.V is not None else "mesh"
-    path_field(view, "save", f"{stem}-posed.obj")
+    own = m._own_extension(m.object) if m.object is not None else ".obj"
+    path_field(view, "save", f"{stem}-posed{own}")
     if psim.Button("Save posed (Ctrl+S)"):
         try_command(m, m.save_posed, view.fields["save"] or None)
     path_field(view, "session", f"{stem}-session.json")
@@ -178,10 +179,26 @@ def file_section(view):
     psim.SameLine()
     if psim.Button("Load session"):
         try_command(m, m.load_session, view.fields["session"] or f"{stem}-session.json")
+    attach_section(view)
     if m.save_log:
         psim.TextUnformatted("Saved:")
         for entry in m.save_log[-6:]:
             psim.TextWrapped(f"  {entry.when} {entry.kind}: {entry.path.name}")
+
+
+def attach_section(view):
+    """Attach: meshes and clouds that ride along with the shape, saved with the pose."""
+    import polyscope.imgui as psim
+
+    m = view.model
+    path_field(view, "attach", "a mesh or cloud to attach (eyes, clothes, a copy)")
+    if psim.Button("Attach"):
+        try_command(m, m.attach, view.fields["attach"])
+    for k, path in enumerate(list(m.doc.attachments)):
+        if psim.Button(f"Detach##attached{k}"):
+            try_command(m, m.detach, k)
+        psim.SameLine()
+        psim.TextUnformatted(Path(path).name)
 
 
 def handles_section(view):

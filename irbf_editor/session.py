@@ -1,7 +1,8 @@
 """Session files and autosaves: a :class:`~irbf_editor.document.Document` as JSON and back.
 
-A session names its mesh (path and content hash) and stores the whole document: parameters,
-handles, sphere scales, keys, the pose library, the symmetry plane and the painted density.
+A session names its mesh, cloud or tetrahedral mesh (path and content hash) and stores the
+whole document: parameters, handles, sphere scales, keys, the pose library, the symmetry plane,
+the painted density and the attached objects (their paths).
 Floats are written with Python's shortest round-trip representation, so a saved session loads
 back to an equal document. Version 1 files (handles, parameters and sphere scales only) still
 load.
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from irbf_core import IRBFError, IRBFParams, atomic_write, cache_dir, load_mesh
+from irbf_core import IRBFError, IRBFParams, atomic_write, cache_dir
 
 from .document import Document, EditorHandle, Key, mesh_hash
 
@@ -91,6 +92,7 @@ def document_to_dict(doc, mesh_path, V, F):
         "density": density,
         "fps": float(doc.fps),
         "next_uid": int(doc.next_uid),
+        "attachments": [str(Path(p).resolve()) for p in doc.attachments],
     }
 
 
@@ -146,7 +148,11 @@ def document_from_dict(data, V, where):
         fps = float("nan")
     if not (np.isfinite(fps) and fps > 0):
         raise IRBFError(f"{where}: fps must be a positive number")
+    attachments = data.get("attachments") or []
+    if not isinstance(attachments, list) or not all(isinstance(a, str) for a in attachments):
+        raise IRBFError(f"{where}: attachments must be a list of paths")
     doc = Document(params=params, handles=handles, keys=keys, time=float(data.get("time", 0.0)),
+                   attachments=list(attachments),
                    poses=poses, symmetry=symmetry, mirror_posing=bool(data.get("mirror_posing", False)),
                    density=density, fps=fps, next_uid=max(int(data.get("next_uid", 1)), used + 1),
                    selected_handle=min(int(data.get("selected_handle", -1)), len(handles) - 1))
@@ -160,13 +166,20 @@ def write_session(path, doc, mesh_path, V, F):
 
 
 def read_session(path):
+    """Read a session file of a mesh: :func:`read_session_object` with the object's points and
+    triangles, ``(mesh_path, V, F, doc, pending_scales)``."""
+    mesh, obj, doc, pending = read_session_object(path)
+    return mesh, obj.points, obj.faces, doc, pending
+
+
+def read_session_object(path):
     """Read a session file.
 
     Returns
     -------
     mesh_path : str
-    V : (n, 3) float64 array
-    F : (f, 3) int64 array
+    obj : irbf_core.objects.PoseObject
+        The mesh, cloud or tetrahedral mesh the session poses.
     doc : Document
     pending_scales : list of dict
         Sphere scales to apply once the spheres exist.
@@ -190,11 +203,13 @@ def read_session(path):
     mesh = Path(data.get("mesh") or "")
     if not mesh.is_absolute():
         mesh = path.parent / mesh
-    V, F = load_mesh(mesh)
-    if data.get("mesh_sha256") and data["mesh_sha256"] != mesh_hash(V, F):
+    from irbf_core import load_object
+
+    obj = load_object(mesh)
+    if data.get("mesh_sha256") and data["mesh_sha256"] != mesh_hash(obj.points, obj.faces):
         raise IRBFError(f"{mesh}: changed since the session was saved (content hash differs)")
-    doc, pending = document_from_dict(data, V, str(path))
-    return str(mesh), V, F, doc, pending
+    doc, pending = document_from_dict(data, obj.points, str(path))
+    return str(mesh), obj, doc, pending
 
 
 def is_session_file(path):

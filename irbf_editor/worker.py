@@ -94,8 +94,9 @@ class Precomputer:
             if background else None
         self._jobs = []
 
-    def start(self, tag, key, V, F, params, density=None, cache=False):
-        """Queue a precomputation of (V, F) with ``params``; an earlier job of the same tag is
+    def start(self, tag, key, V, F, params, density=None, cache=False, support=None):
+        """Queue a precomputation of (V, F) with ``params`` (and a support surface for points
+        that are not a mesh, :class:`irbf_core.Deformer`); an earlier job of the same tag is
         cancelled. Returns the :class:`Job`."""
         self.cancel(tag)
         job = Job(tag, key, Future())
@@ -107,7 +108,8 @@ class Precomputer:
         def build():
             from irbf_core import Deformer
 
-            return Deformer(V, F, params, progress=report, density=density, cache=cache)
+            return Deformer(V, F, params, progress=report, density=density, cache=cache,
+                            support=support)
 
         if self._executor is None:
             try:
@@ -159,11 +161,12 @@ def _lower_priority(niceness):
         pass
 
 
-def _warm(V, F, params_dict, density, cache):
+def _warm(V, F, params_dict, density, cache, support=None):
     """In the warming process: the precomputation of one method into the on-disk cache."""
     from irbf_core import IRBFParams, warm_cache
 
-    return warm_cache(V, F, IRBFParams.from_dict(params_dict), cache=cache, density=density)
+    return warm_cache(V, F, IRBFParams.from_dict(params_dict), cache=cache, density=density,
+                      support=support)
 
 
 class Warmer:
@@ -194,7 +197,7 @@ class Warmer:
                 initializer=_lower_priority, initargs=(self.niceness,))
         return self._executor
 
-    def schedule(self, key, V, F, params, density=None):
+    def schedule(self, key, V, F, params, density=None, support=None):
         """Queue the precomputation of ``params`` (key ``key``) unless it is queued or done."""
         if not self.enabled:
             return None
@@ -203,7 +206,7 @@ class Warmer:
                 (not known.done() or known.exception() is None):
             return known
         cache = str(self.cache) if self.cache is not True else True
-        future = self._pool().submit(_warm, V, F, params.to_dict(), density, cache)
+        future = self._pool().submit(_warm, V, F, params.to_dict(), density, cache, support)
         self._futures[key] = future
         log.info("warming %s in the background", params.distance)
         return future

@@ -32,7 +32,9 @@ def corpus(tmp):
     cases["random bytes"] = (tmp / "random.ply", "random.ply")
     (tmp / "mesh.3ds").write_text("x")
     cases["unsupported extension"] = (tmp / "mesh.3ds", "unsupported extension")
-    cases["vertices, no faces"] = (write_obj(tmp / "cloud.obj", V), "no triangles")
+    cases["vertices, no faces"] = (write_obj(tmp / "cloud.obj", V), "ok")  # a point cloud
+    cases["a flat cloud"] = (write_obj(tmp / "flatcloud.obj", V * [1, 1, 0]), "one plane")
+    cases["a flat mesh"] = (write_obj(tmp / "flat.obj", V * [1, 0, 1], F), "ok")
     bad = V.copy()
     bad[5] = [np.nan, 0, np.inf]
     cases["NaN and inf coordinates"] = (write_obj(tmp / "nan.obj", bad, F), "NaN or infinite")
@@ -56,7 +58,8 @@ def corpus(tmp):
 
 
 CASES = ["missing file", "empty file", "random bytes", "unsupported extension",
-         "vertices, no faces", "NaN and inf coordinates", "face index out of range",
+         "vertices, no faces", "a flat cloud", "a flat mesh", "NaN and inf coordinates",
+         "face index out of range",
          "degenerate and duplicate faces", "non-manifold edge", "open surface",
          "40 disconnected parts", "inverted orientation", "1e-6 scale", "1e6 scale"]
 
@@ -83,9 +86,9 @@ def test_cli_and_editor_answer_every_input(tmp_path, case):
     out = tmp_path / "out.ply"
     pose = tmp_path / "pose.json"
     if expected == "ok":
-        from irbf_core import load_mesh
+        from irbf_core.objects import load_object
 
-        V, _ = load_mesh(path)
+        V = load_object(path).points
         pose.write_text(json.dumps(anchor_and_move(V)))
     else:
         pose.write_text(json.dumps({"handles": [{"vertices": [0]}]}))
@@ -95,10 +98,10 @@ def test_cli_and_editor_answer_every_input(tmp_path, case):
     model = EditorModel(cache=False, background=False)
     if expected == "ok":
         assert code == 0, err
-        from irbf_core import load_mesh
+        from irbf_core.objects import load_attachment
 
-        U, _ = load_mesh(out)
-        assert np.all(np.isfinite(U))
+        U = load_attachment(out).points
+        assert U.shape == V.shape and np.all(np.isfinite(U))
         model.open_mesh(path)
         assert model.deformer is not None and not model.error
     else:
