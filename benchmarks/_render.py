@@ -5,7 +5,7 @@ import numpy as np
 
 
 def render(path, shapes, F, look, panel=(400, 560), colors=None, color_range=(1.0, 3.0), up=2,
-           scale_from=None):
+           scale_from=None, point_radius=0.003):
     """Side-by-side headless picture of (label, vertices) pairs, a label above each panel.
 
     Every shape is rendered alone by the same orthographic camera looking along ``look``,
@@ -13,7 +13,8 @@ def render(path, shapes, F, look, panel=(400, 560), colors=None, color_range=(1.
     height are shared; the panels are cropped to their content and put side by side.
     ``colors``, when given, is one per-vertex scalar array (or None) per shape, drawn with the
     "jet" colour map over ``color_range`` (edge stretch: 1 blue, 3 and above red).
-    ``F`` is one face array for all shapes, or a list of one per shape. ``up`` is the
+    ``F`` is one face array for all shapes, or a list of one per shape; None (or no faces)
+    draws the shape as points of ``point_radius`` (relative to the scene). ``up`` is the
     coordinate axis (0, 1, 2) drawn upwards. ``scale_from`` lists the shapes (indices) that set
     the common scale (default: all); a shape far larger than those (a spike, an explosion) is
     cut by its panel's border instead of shrinking every other panel. Returns the picture (a PIL image); ``path`` None
@@ -55,7 +56,10 @@ def render(path, shapes, F, look, panel=(400, 560), colors=None, color_range=(1.
             color = ((0.35, 0.55, 0.85) if label == "source" else
                      (0.85, 0.6, 0.3) if label.startswith("ARAP") else (0.5, 0.75, 0.45))
             faces = F[k] if isinstance(F, (list, tuple)) else F
-            mesh = ps.register_surface_mesh(f"shape {k}", U, faces, smooth_shade=True, color=color)
+            if faces is None or len(faces) == 0:  # a point cloud
+                mesh = ps.register_point_cloud(f"shape {k}", U, color=color, radius=point_radius)
+            else:
+                mesh = ps.register_surface_mesh(f"shape {k}", U, faces, smooth_shade=True, color=color)
             if colors is not None and colors[k] is not None:
                 mesh.add_scalar_quantity("stretch", np.asarray(colors[k]), enabled=True,
                                          cmap="jet", vminmax=color_range)

@@ -37,6 +37,11 @@ SMOOTHING_ITERATIONS = 10
 #: libigl's default (2, 2.0) is accurate to 1% on a sphere of 3000 points; (1, 2.0) to 5%
 #: at the centre, in about half the time.
 GRID_WINDING = (1, 2.0)
+#: Points of each connected part whose winding numbers decide which way its normals point.
+VOTES = 2000
+#: Grid nodes within this many cells of a point get their own winding number; the rest of the
+#: grid, where no surface passes, takes the value of its connected region (one query each).
+BAND_CELLS = 3
 
 
 def unique_points(P):
@@ -140,15 +145,15 @@ def winding_number(P, N, A, Q, fast=False):
                                    expansion_order=order, beta=beta)
 
 
-def orient_outwards(P, N, A=None, parts=None, step=None):
+def orient_outwards(P, N, A=None, parts=None, step=None, votes=VOTES):
     """Normals (n, 3) of ``P`` (n, 3) turned to point out of the shape they enclose.
 
     With the normals as given, look at the winding number just behind and just in front of
     every point. Inside is where it is far from 0: +1 for outward normals, -1 for inward ones,
     so the sum of the two says which way a part's normals point, and a part (``parts``, a
-    label per point) whose sum is mostly negative is flipped whole. A single normal that
-    points the wrong way puts its "behind" outside and its "in front" inside: each point whose
-    behind-minus-in-front is then negative is flipped.
+    label per point) whose sum is mostly negative is flipped whole (``votes`` points of each
+    part are asked). A single normal that points the wrong way puts its "behind" outside and
+    its "in front" inside: each point whose behind-minus-in-front is then negative is flipped.
 
     Parameters
     ----------
@@ -157,6 +162,8 @@ def orient_outwards(P, N, A=None, parts=None, step=None):
     step : (n,) array or None
         How far in front of and behind each point to look; twice its neighbour spacing by
         default.
+    votes : int
+        Points per part that decide its sign.
     """
     P = np.asarray(P, dtype=np.float64)
     N = np.array(N, dtype=np.float64)
@@ -165,16 +172,24 @@ def orient_outwards(P, N, A=None, parts=None, step=None):
     step = 2.0 * point_spacing(P) if step is None else np.asarray(step, dtype=np.float64)
     step = np.maximum(step, 1e-12)[:, None]
 
-    def behind_and_ahead():
-        w = winding_number(P, N, A, np.vstack([P - step * N, P + step * N]))
-        return w[:n], w[n:]
+    def behind_and_ahead(ids):
+        w = winding_number(P, N, A, np.vstack([P[ids] - step[ids] * N[ids],
+                                               P[ids] + step[ids] * N[ids]]), fast=True)
+        return w[:ids.size], w[ids.size:]
 
-    behind, ahead = behind_and_ahead()
     parts = np.zeros(n, dtype=np.int64) if parts is None else np.asarray(parts)
-    vote = np.bincount(parts, weights=np.sign(behind + ahead), minlength=int(parts.max()) + 1)
-    if np.any(vote < 0):
-        N *= np.where(vote[parts] < 0, -1.0, 1.0)[:, None]
-        behind, ahead = behind_and_ahead()
+    rng = np.random.default_rng(0)
+    order = rng.permutation(n)
+    # up to ``votes`` points of each part, drawn at random
+    rank = np.empty(n, dtype=np.int64)
+    ranked = order[np.argsort(parts[order], kind="stable")]
+    starts = np.searchsorted(parts[ranked], parts[ranked], side="left")
+    rank[ranked] = np.arange(n) - starts
+    voters = np.flatnonzero(rank < votes)
+    behind, ahead = behind_and_ahead(voters)
+    vote = np.bincount(parts[voters], weights=np.sign(behind + ahead), minlength=int(parts.max()) + 1)
+    N *= np.where(vote[parts] < 0, -1.0, 1.0)[:, None]
+    behind, ahead = behind_and_ahead(np.arange(n))
     N *= np.where(behind - ahead < 0, -1.0, 1.0)[:, None]
     return N
 
@@ -186,8 +201,12 @@ def oriented_normals(P, k=NORMAL_NEIGHBOURS):
     return orient_outwards(P, N, parts=parts)
 
 
-def winding_grid(P, N, A, resolution=SUPPORT_RESOLUTION, pad=3):
+def winding_grid(P, N, A, resolution=SUPPORT_RESOLUTION, pad=3, band=BAND_CELLS):
     """The cloud's winding number on a grid over its bounding box.
+
+    The surface passes near the points, so only the nodes within ``band`` cells of a point
+    (at least twice the points' spacing) are evaluated one by one; every connected region of the other nodes lies wholly inside or
+    wholly outside and takes the (rounded) winding number of a few of its nodes.
 
     Returns
     -------
@@ -196,14 +215,37 @@ def winding_grid(P, N, A, resolution=SUPPORT_RESOLUTION, pad=3):
     spacing : float
     W : (nx, ny, nz) float64 array
     """
+    from scipy import ndimage
+
     P = np.asarray(P, dtype=np.float64)
     lo, hi = P.min(axis=0), P.max(axis=0)
     spacing = float((hi - lo).max()) / int(resolution)
     shape = np.maximum(np.ceil((hi - lo) / spacing).astype(int), 1) + 1 + 2 * pad
     origin = 0.5 * (lo + hi) - 0.5 * spacing * (shape - 1)
-    axes = [origin[i] + spacing * np.arange(shape[i]) for i in range(3)]
-    Q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-    W = winding_number(P, N, A, Q, fast=True).reshape(shape)
+    near = np.zeros(tuple(shape), dtype=bool)
+    cells = np.clip(np.rint((P - origin) / spacing).astype(np.int64), 0, shape - 1)
+    near[tuple(cells.T)] = True
+    # The band must close over the gaps between points, whatever their spacing.
+    gap = float(np.median(point_spacing(P[:: max(1, P.shape[0] // 5000)]))) if P.shape[0] > 8 else 0.0
+    band = max(int(band), int(np.ceil(2.0 * gap / spacing)))
+    near = ndimage.binary_dilation(near, ndimage.generate_binary_structure(3, 3), iterations=band)
+    W = np.zeros(tuple(shape))
+    ijk = np.argwhere(near)
+    W[near] = winding_number(P, N, A, origin + spacing * ijk, fast=True)
+    labels, count = ndimage.label(~near)
+    if count:
+        far = np.argwhere(labels > 0)
+        lab = labels[tuple(far.T)]
+        order = np.argsort(lab, kind="stable")
+        first = np.searchsorted(lab[order], np.arange(1, count + 1))
+        picks = np.concatenate([order[first[c]:(first[c + 1] if c + 1 < count else lab.size)][:8]
+                                for c in range(count)])
+        w = winding_number(P, N, A, origin + spacing * far[picks], fast=True)
+        value = np.zeros(count + 1)
+        sums = np.bincount(lab[picks], weights=w, minlength=count + 1)
+        counts = np.bincount(lab[picks], minlength=count + 1)
+        value[1:] = np.rint(sums[1:] / np.maximum(counts[1:], 1))
+        W[~near] = value[labels[~near]]
     return origin, spacing, W
 
 
