@@ -3,6 +3,7 @@
     python benchmarks/objects.py --timing [--repeats 3]
     python benchmarks/objects.py --stretch [--meshes armadillo.obj,bunny.obj,...] [--figures docs/figures]
     python benchmarks/objects.py --flat
+    python benchmarks/objects.py --normals [--meshes ...]
 
 ``--timing``: the armadillo ready to pose (file read and precomputation, no cache) as a mesh
 and as a cloud of its vertices, with the normals in the file and without (estimated and
@@ -10,7 +11,9 @@ oriented), alternated in one run. ``--stretch``: each shared mesh's vertices pos
 (pose ``bend60`` of benchmarks/_corpus.py, the same handle points as the mesh's), the
 8-nearest-neighbour stretch of the posed cloud, its distance from the mesh's own pose, and a
 picture (rest cloud, posed cloud, posed mesh). ``--flat``: a strip in a tilted plane bent in
-its plane, how far it leaves the plane and its area.
+its plane, how far it leaves the plane and its area. ``--normals``: each shared mesh's
+vertices as a cloud without normals: the share of estimated, oriented normals on the side of
+the mesh's own (area-weighted) vertex normals.
 """
 from __future__ import annotations
 
@@ -139,6 +142,21 @@ def flat():
                   f"diagonal, area ratio {area:.4f}, {len(d.spheres)} spheres")
 
 
+def normals(meshes):
+    from irbf_core.pointcloud import oriented_normals
+
+    for name in meshes:
+        V, F = load_mesh(DATA / "meshes" / name)
+        t = time.perf_counter()
+        N = oriented_normals(V)
+        seconds = time.perf_counter() - t
+        reference = vertex_normals(V, F)
+        used = np.linalg.norm(reference, axis=1) > 0
+        agree = np.einsum("ij,ij->i", N[used], reference[used]) > 0
+        print(f"{name:18s} {V.shape[0]:6d} points: {100 * agree.mean():.2f}% of the normals point "
+              f"the mesh's way ({seconds:.2f} s)", flush=True)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timing", action="store_true")
@@ -147,6 +165,7 @@ def main():
     ap.add_argument("--meshes", default=",".join(DEFAULT_MESHES))
     ap.add_argument("--figures", default=None, help="folder for the pictures of --stretch")
     ap.add_argument("--flat", action="store_true")
+    ap.add_argument("--normals", action="store_true")
     args = ap.parse_args()
     if args.timing:
         timing(args.repeats)
@@ -154,6 +173,8 @@ def main():
         stretch(args.meshes.split(","), args.figures)
     if args.flat:
         flat()
+    if args.normals:
+        normals(args.meshes.split(","))
 
 
 if __name__ == "__main__":

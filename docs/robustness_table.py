@@ -15,7 +15,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from test_robustness import CASES, anchor_and_move, corpus  # noqa: E402
 
-from irbf_core import IRBFError, load_mesh  # noqa: E402
+from irbf_core import IRBFError, load_object  # noqa: E402
 from irbf_editor import EditorModel  # noqa: E402
 
 with tempfile.TemporaryDirectory() as tmp:
@@ -27,7 +27,7 @@ with tempfile.TemporaryDirectory() as tmp:
         path, _ = files[case]
         pose = tmp / "pose.json"
         try:
-            V, _ = load_mesh(path)
+            V = load_object(path).points
             pose.write_text(json.dumps(anchor_and_move(V)))
         except IRBFError:
             pose.write_text(json.dumps({"handles": [{"vertices": [0]}]}))

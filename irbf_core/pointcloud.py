@@ -7,9 +7,11 @@ of the fast winding number of the oriented points (Barill, Dickson, Schmidt, Lev
 themselves are what is posed.
 
 Normals, when the file has none, come from principal component analysis of each point's
-nearest neighbours and are oriented in two passes: along a minimum spanning tree of the
-neighbour graph (Hoppe et al. 1992), then by the winding number of that first guess, which
-flips a whole part whose normals point inwards, and then every single normal that still does.
+nearest neighbours and are oriented in three passes: along a minimum spanning tree of the
+neighbour graph (Hoppe et al. 1992) that keeps to the surface; then region by region, where an
+outside test that needs no orientation (the cells reached from the border of a voxel shell of
+the points) says which way they point, optimised over the tree of regions; and last each
+connected part by the winding number of its normals, which is +1 inside for outward normals.
 """
 from __future__ import annotations
 
@@ -39,6 +41,15 @@ SMOOTHING_ITERATIONS = 10
 GRID_WINDING = (1, 2.0)
 #: Points of each connected part whose winding numbers decide which way its normals point.
 VOTES = 2000
+#: Samples ahead of and behind each point in the outside test of :func:`outside_votes`, and the
+#: most cells along the longest side of its grid.
+VOTE_STEPS = 4
+VOTE_MAX_CELLS = 160
+#: Spanning-tree edges heavier than this split the normals into regions; a region disagreeing
+#: with a neighbour costs this many votes per point of the smaller one
+#: (:func:`region_orientation`). Chosen on the shared meshes' vertices (docs/objects.md).
+REGION_CUT = 0.3
+REGION_LINK = 6.0
 #: Grid nodes within this many cells of a point get their own winding number; the rest of the
 #: grid, where no surface passes, takes the value of its connected region (one query each).
 BAND_CELLS = 3
@@ -99,20 +110,35 @@ def _propagate_signs(order, predecessors, flip_edge, sign):
 
 def spanning_tree_orientation(P, N, k=AREA_NEIGHBOURS):
     """Normals (n, 3) turned consistently along a minimum spanning tree of the ``k``-nearest
-    neighbour graph weighted by ``1 - |n_i . n_j|`` (Hoppe et al.): each normal takes the side
-    of its parent in the tree. Each connected part keeps the sign of its first point; use
-    :func:`orient_outwards` for the global sign."""
+    neighbour graph (Hoppe et al.): each normal takes the side of its parent in the tree.
+
+    An edge weighs ``1 - |n_i . n_j|`` plus how far it leaves both tangent planes
+    (``|d . n_i| + |d . n_j|`` for its unit direction d), so the tree follows the surface
+    rather than jumping across a thin part, where the two sides' normals are parallel too.
+    Each connected part keeps the sign of its first point.
+
+    Returns
+    -------
+    N : (n, 3) float64 array
+    parts : (n,) int array
+        Connected part of each point.
+    tree : scipy.sparse.csr_matrix
+        The spanning tree, symmetric, with the edge weights.
+    """
     P = np.asarray(P, dtype=np.float64)
     N = np.asarray(N, dtype=np.float64)
     n = P.shape[0]
     _, idx = nearest_neighbours(P, k)
     rows = np.repeat(np.arange(n), idx.shape[1])
     cols = idx.reshape(-1)
-    weight = 1.0 - np.abs(np.einsum("ij,ij->i", N[rows], N[cols])) + 1e-6
+    d = P[cols] - P[rows]
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    weight = (1.0 - np.abs(np.einsum("ij,ij->i", N[rows], N[cols])) + 1e-6
+              + np.abs(np.einsum("ij,ij->i", d, N[rows])) + np.abs(np.einsum("ij,ij->i", d, N[cols])))
     graph = sparse.coo_matrix((weight, (rows, cols)), shape=(n, n)).tocsr()
     graph = graph.maximum(graph.T)
     tree = csgraph.minimum_spanning_tree(graph)
-    tree = tree + tree.T
+    tree = (tree + tree.T).tocsr()
     n_parts, labels = csgraph.connected_components(tree, directed=False)
     roots = np.unique(labels, return_index=True)[1]
     sign = np.ones(n)
@@ -128,7 +154,79 @@ def spanning_tree_orientation(P, N, k=AREA_NEIGHBOURS):
     parent = predecessors[has_parent]
     flip_edge[has_parent] = np.sign(np.einsum("ij,ij->i", N[has_parent], N[parent]) + 1e-300)
     _propagate_signs(order, predecessors, flip_edge, sign)
-    return N * sign[:, None], labels
+    return N * sign[:, None], labels, tree
+
+
+def outside_votes(P, N, steps=VOTE_STEPS, max_cells=VOTE_MAX_CELLS):
+    """How much each normal of ``P`` (n, 3) points out, by a test that needs no orientation:
+    (n,) float, from -2 ``steps`` (in) to +2 ``steps`` (out), 0 when undecided.
+
+    The cells a point falls in, grown by one, make a shell (cells about as large as the
+    points' spacing, its 90th percentile); the cells reached from the grid's border without
+    crossing it are outside. Each normal scores +1 for every sample ``t`` cells ahead of its
+    point that is outside and -1 for every one behind (t = 1 .. ``steps``).
+    """
+    from scipy import ndimage
+
+    P = np.asarray(P, dtype=np.float64)
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    cell = max(float(np.quantile(point_spacing(P), 0.9)), float((hi - lo).max()) / max_cells, 1e-300)
+    pad = steps + 2
+    shape = np.ceil((hi - lo) / cell).astype(int) + 1 + 2 * pad
+    origin = lo - pad * cell
+    shell = np.zeros(tuple(shape), dtype=bool)
+    shell[tuple(np.floor((P - origin) / cell).astype(np.int64).T)] = True
+    shell = ndimage.binary_dilation(shell)
+    labels, _ = ndimage.label(~shell)
+    outside = labels == labels[0, 0, 0]
+    score = np.zeros(P.shape[0])
+    for t in range(1, steps + 1):
+        for side in (1.0, -1.0):
+            q = np.floor((P + side * t * cell * N - origin) / cell).astype(np.int64)
+            q = np.clip(q, 0, shape - 1)
+            score += side * outside[tuple(q.T)]
+    return score
+
+
+def region_orientation(N, tree, votes, cut=REGION_CUT, link=REGION_LINK):
+    """Normals (n, 3) with whole regions flipped where the ``votes`` (n,) say they point in.
+
+    The spanning tree's edges heavier than ``cut`` (a crease, a thin part's rim) split it into
+    regions of smooth, consistently turned normals, themselves linked as a tree. Each region
+    takes the sign that best agrees with the sum of its points' votes and with its neighbours,
+    a disagreement with a neighbour costing ``link`` times the smaller region's point count:
+    the exact optimum over the region tree, by dynamic programming. A flipped region (the
+    spanning tree crossed a thin part once) is then turned back as a whole, and a small region
+    with a few wrong votes follows its neighbours.
+    """
+    n = N.shape[0]
+    t = tree.tocoo()
+    keep = t.data <= cut
+    smooth = sparse.coo_matrix((np.ones(int(keep.sum())), (t.row[keep], t.col[keep])), shape=(n, n))
+    n_regions, region = csgraph.connected_components(smooth, directed=False)
+    vote = np.bincount(region, weights=votes, minlength=n_regions)
+    size = np.bincount(region, minlength=n_regions).astype(np.float64)
+    across = ~keep & (t.row < t.col)
+    a, b = region[t.row[across]], region[t.col[across]]
+    links = sparse.coo_matrix((np.ones(a.size), (a, b)), shape=(n_regions, n_regions)).tocsr()
+    links = links.maximum(links.T)
+    sign = np.ones(n_regions)
+    best = np.column_stack([vote, -vote])  # value of the subtree with sign +1, -1
+    _, components = csgraph.connected_components(links, directed=False)
+    for root in np.unique(components, return_index=True)[1]:
+        order, pred = csgraph.breadth_first_order(links, int(root), directed=False)
+        for r in order[:0:-1]:
+            p = pred[r]
+            bonus = link * min(size[r], size[p])
+            best[p, 0] += max(best[r, 0] + bonus, best[r, 1])
+            best[p, 1] += max(best[r, 1] + bonus, best[r, 0])
+        sign[root] = 1.0 if best[root, 0] >= best[root, 1] else -1.0
+        for r in order[1:]:
+            p = pred[r]
+            bonus = link * min(size[r], size[p])
+            same, other = (0, 1) if sign[p] > 0 else (1, 0)
+            sign[r] = sign[p] if best[r, same] + bonus >= best[r, other] else -sign[p]
+    return N * sign[region][:, None]
 
 
 def winding_number(P, N, A, Q, fast=False):
@@ -146,14 +244,16 @@ def winding_number(P, N, A, Q, fast=False):
 
 
 def orient_outwards(P, N, A=None, parts=None, step=None, votes=VOTES):
-    """Normals (n, 3) of ``P`` (n, 3) turned to point out of the shape they enclose.
+    """Normals (n, 3) of ``P`` (n, 3) turned, part by part, to point out of the shape they
+    enclose.
 
-    With the normals as given, look at the winding number just behind and just in front of
-    every point. Inside is where it is far from 0: +1 for outward normals, -1 for inward ones,
-    so the sum of the two says which way a part's normals point, and a part (``parts``, a
-    label per point) whose sum is mostly negative is flipped whole (``votes`` points of each
-    part are asked). A single normal that points the wrong way puts its "behind" outside and
-    its "in front" inside: each point whose behind-minus-in-front is then negative is flipped.
+    The winding number of the cloud with its normals as given is far from 0 inside: +1 for
+    outward normals, -1 for inward ones. So the sum of its values just behind and just in
+    front of the points of a connected part (``parts``, a label per point; ``votes`` points of
+    each are asked) says which way that part's normals point, and a part whose sum is mostly
+    negative is flipped whole. The normals must be consistent within a part: a single normal,
+    or a region, turned the other way is not seen by this test (its neighbours' field turns
+    with it), see :func:`region_orientation`.
 
     Parameters
     ----------
@@ -189,15 +289,17 @@ def orient_outwards(P, N, A=None, parts=None, step=None, votes=VOTES):
     behind, ahead = behind_and_ahead(voters)
     vote = np.bincount(parts[voters], weights=np.sign(behind + ahead), minlength=int(parts.max()) + 1)
     N *= np.where(vote[parts] < 0, -1.0, 1.0)[:, None]
-    behind, ahead = behind_and_ahead(np.arange(n))
-    N *= np.where(behind - ahead < 0, -1.0, 1.0)[:, None]
     return N
 
 
 def oriented_normals(P, k=NORMAL_NEIGHBOURS):
-    """Outward unit normals (n, 3) for a cloud without any: estimated, then oriented."""
+    """Outward unit normals (n, 3) for a cloud without any: estimated by principal component
+    analysis, turned consistently along a spanning tree, regions flipped back where a test of
+    the outside says so (:func:`region_orientation`), and each connected part turned out by
+    its winding number (:func:`orient_outwards`)."""
     N = estimate_normals(P, k)
-    N, parts = spanning_tree_orientation(P, N)
+    N, parts, tree = spanning_tree_orientation(P, N)
+    N = region_orientation(N, tree, outside_votes(P, N))
     return orient_outwards(P, N, parts=parts)
 
 

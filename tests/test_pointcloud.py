@@ -33,18 +33,39 @@ def test_a_closed_shape_gets_outward_normals(capsule_cloud):
 def test_orientation_does_not_depend_on_the_signs_it_starts_from(capsule_cloud):
     *_, P = capsule_cloud
     signs = np.random.default_rng(3).choice([-1.0, 1.0], size=(len(P), 1))
-    N, parts = pc.spanning_tree_orientation(P, pc.estimate_normals(P) * signs)
-    assert np.all(np.einsum("ij,ij->i", pc.orient_outwards(P, N, parts=parts), outward(P)) > 0)
+    N, parts, tree = pc.spanning_tree_orientation(P, pc.estimate_normals(P) * signs)
+    N = pc.orient_outwards(P, N, parts=parts)
+    assert np.all(np.einsum("ij,ij->i", N, outward(P)) > 0)
 
 
-def test_inward_and_single_flipped_normals_are_turned_out(capsule_cloud):
+def test_inward_normals_are_turned_out(capsule_cloud):
     *_, P = capsule_cloud
-    N = -outward(P)
-    N[::37] *= -1.0  # a few already point out: the rest must follow them, not the other way
-    assert np.all(np.einsum("ij,ij->i", pc.orient_outwards(P, N), outward(P)) > 0)
-    N = outward(P)
-    N[::53] *= -1.0
-    assert np.all(np.einsum("ij,ij->i", pc.orient_outwards(P, N), outward(P)) > 0)
+    assert np.all(np.einsum("ij,ij->i", pc.orient_outwards(P, -outward(P)), outward(P)) > 0)
+
+
+def sampled_box(extents, count, seed=1):
+    """Points (count, 3) on a box's faces and their outward normals."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=extents)
+    P, face = trimesh.sample.sample_surface_even(box, count, seed=seed)
+    return np.asarray(P), np.asarray(box.face_normals)[face]
+
+
+def test_a_flipped_region_is_turned_back():
+    P, truth = sampled_box([1.0, 1.0, 1.0], 6000)
+    N, _, tree = pc.spanning_tree_orientation(P, truth)
+    top = P[:, 2] > 0.5 - 1e-9
+    N[top] *= -1.0  # the top face, as a spanning tree that crossed an edge wrongly leaves it
+    fixed = pc.region_orientation(N, tree, pc.outside_votes(P, N))
+    assert np.all(np.einsum("ij,ij->i", fixed, truth) > 0)
+
+
+def test_a_thin_plate_gets_outward_normals():
+    # 3 cm thick, about 1 cm between points: a spanning tree can cross from side to side
+    P, truth = sampled_box([1.0, 1.0, 0.03], 20000)
+    N = pc.oriented_normals(P)
+    assert np.mean(np.einsum("ij,ij->i", N, truth) > 0) > 0.99
 
 
 def test_areas_add_up_to_the_surface_area(capsule_cloud):
