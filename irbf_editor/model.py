@@ -19,7 +19,7 @@ from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IR
                        attachment_tracker, neighbour_edges,
                        SurfaceGraph, VertexStretch, bake, default_region_radius, detect_symmetry,
                        frame_path, geodesic_disc, grow_region, is_sequence_pattern, mirror_map, mirror_plane,
-                       mirror_region, nudge, part_at, reflect_transform, save_mesh, save_pose_json,
+                       mirror_region, nudge, part_at, reflect_transform, save_pose_json,
                        shrink_region, transform_fields, transform_from_fields, write_glb,
                        write_sequence)
 
