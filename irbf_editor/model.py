@@ -1060,7 +1060,7 @@ class EditorModel:
             return
         params = replace(self.doc.params, distance=method)
         self.precomputer.start("compare", key, self.V, self.F, params, self._density_for(params),
-                               self.cache)
+                               self.cache, support=self.object.support)
         if not self.background:
             self.poll()
 

@@ -58,6 +58,18 @@ def test_a_cloud_opens_as_points_and_handles_pick_points(cloud_file):
     assert m.distortion.shape == (P.shape[0],) and np.all(m.distortion >= 1.0)
 
 
+def test_a_cloud_is_compared_under_another_distance(cloud_file):
+    path, P = cloud_file
+    m = model()
+    m.open_mesh(path)
+    pose_top(m, P)
+    m.set_display(compare_method="fmm")
+    m.wait()
+    m.settle()
+    assert not m.error and m.compare_posed is not None and m.compare_posed.shape == P.shape
+    assert np.allclose(m.compare_posed[m.handles[1].vertices], m.posed[m.handles[1].vertices], atol=0.02)
+
+
 def test_a_posed_cloud_is_saved_as_a_cloud_with_its_attached_objects(cloud_file, tmp_path):
     path, P = cloud_file
     V, F = capsule(count=(16, 16))
