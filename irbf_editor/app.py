@@ -11,6 +11,7 @@ import argparse
 import logging
 import os
 import sys
+import time
 import traceback
 from pathlib import Path
 
@@ -21,6 +22,9 @@ from irbf_core import DISTANCE_METHODS, IRBFError, cache_dir
 from . import colors, panels, window
 from .keys import KEY_BINDINGS, chord_matches
 from .model import EditorModel
+
+#: Seconds of each frame given to the precomputation thread while it runs.
+PRECOMPUTE_SLICE_S = 0.05
 
 log = logging.getLogger("irbf_editor")
 
@@ -74,6 +78,8 @@ class EditorView:
     def __init__(self, model: EditorModel):
         self.model = model
         self.expand_all = False       # open every panel section (tests, screenshots)
+        self.min_frame_s = 0.0        # --max-fps: the shortest frame, paced in the callback
+        self._frame_start = time.perf_counter()
         self.open_sections = {}       # section title -> open (tests, screenshots)
         self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "", "attach": "",
                        "pose_name": "", "animation": "", "plane": (0.0, 1.0, 0.0, 0.0)}
@@ -389,6 +395,15 @@ class EditorView:
         except Exception as exc:  # a broken panel must not kill the app either
             log.error("error in panel: %s", traceback.format_exc())
             self.model.report_error(f"panel: {type(exc).__name__}: {exc}")
+        # Polyscope renders holding the GIL: without a pause here the precomputation thread
+        # only runs in the gaps of the callback (40x slower under a software renderer).
+        # Sleeping releases the GIL to it.
+        pause = PRECOMPUTE_SLICE_S if self.model.background_work() else 0.0
+        if self.min_frame_s:
+            pause = max(pause, self.min_frame_s - (time.perf_counter() - self._frame_start))
+        if pause > 0:
+            time.sleep(pause)
+        self._frame_start = time.perf_counter()
 
     def _frame(self):
         import polyscope as ps
@@ -671,11 +686,14 @@ def build(argv=None, backend=None):
             ps.set_allow_headless_backends(True)
             ps.init(backend)
     ps.set_program_name("irbf-editor")
-    if args.max_fps:
-        ps.set_max_fps(int(args.max_fps))
     ps.set_build_default_gui_panels(False)
     ps.set_ground_plane_mode("shadow_only")
     view = EditorView(model)
+    if args.max_fps:
+        # Paced in the callback, not by Polyscope: its pause holds the GIL, ours lets the
+        # precomputation thread run.
+        ps.set_max_fps(-1)
+        view.min_frame_s = 1.0 / int(args.max_fps)
     path = args.path or str(demo_mesh_path("creature" if args.demo == "creature" else "tuning_fork"))
     if not args.path:
         ps.set_up_dir("z_up")

@@ -257,6 +257,11 @@ class EditorModel:
     def busy(self):
         return self.precomputer.running("main") is not None
 
+    def background_work(self):
+        """Whether a precomputation runs in this process's background thread (the view then
+        gives it part of each frame)."""
+        return self.precomputer.any_running()
+
     def wait(self, timeout=None):
         """Block until the running precomputations finish (tests and scripts)."""
         self.precomputer.wait(timeout)

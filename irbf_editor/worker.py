@@ -137,6 +137,10 @@ class Precomputer:
                 return job
         return None
 
+    def any_running(self):
+        """Whether a job is queued or running in the background thread."""
+        return self._executor is not None and any(not j.future.done() for j in self._jobs)
+
     def finished(self):
         """Jobs that ended since the last call (done or cancelled), oldest first."""
         done = [j for j in self._jobs if j.future.done()]

@@ -23,7 +23,9 @@ def test_a_thread_job_reports_progress_and_gives_its_deformer(fork):
     p = Precomputer(background=True)
     params = IRBFParams(n_centers=40)
     job = p.start("main", precompute_key(params), V, F, params)
+    assert p.any_running()  # the view gives the thread part of each frame meanwhile
     p.wait(120)
+    assert not p.any_running()
     (done,) = p.finished()
     d = done.result()
     assert done is job and d is not None and d.m == 40 and done.error == ""
