@@ -13,6 +13,7 @@ every iteration is a back-substitution with a new right-hand side.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -217,7 +218,9 @@ def _hard_factor(H, B):
     KKT[:K, :K] = H
     KKT[:K, K:] = B.T
     KKT[K:, :K] = B
-    factor = scipy.linalg.lu_factor(KKT, check_finite=False)
+    with warnings.catch_warnings():  # a singular KKT matrix is the answer sought, not news
+        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+        factor = scipy.linalg.lu_factor(KKT, check_finite=False)
     pivots = np.abs(np.diag(factor[0]))
     if not np.all(np.isfinite(factor[0])) or pivots.min() < 1e-14 * np.abs(factor[0]).max():
         return None
