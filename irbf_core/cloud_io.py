@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import IRBFError
+from .mesh_io import file_extension, require_nonempty_file
 
 #: Extensions a cloud is read from and written to.
 CLOUD_EXTENSIONS = ("ply", "xyz", "obj", "off")
@@ -47,10 +48,6 @@ class CloudFile:
     extra: dict = field(default_factory=dict)
 
 
-def _ext(path):
-    return Path(path).suffix.lower().lstrip(".")
-
-
 def _fail(path, reason):
     raise IRBFError(f"{path}: cannot be read as a point cloud ({reason})")
 
@@ -74,7 +71,7 @@ def _ply_header(path):
 def has_faces(path):
     """Whether a PLY, OBJ or OFF file holds faces (False: a point cloud). An XYZ never does."""
     path = Path(path)
-    ext = _ext(path)
+    ext = file_extension(path)
     if ext == "xyz":
         return False
     if ext == "ply":
@@ -131,12 +128,8 @@ def read_cloud(path):
     IRBFError
         One line naming the file: missing, empty, unreadable, no points.
     """
-    path = Path(path)
-    if not path.exists():
-        raise IRBFError(f"{path}: no such file")
-    if path.stat().st_size == 0:
-        raise IRBFError(f"{path}: file is empty")
-    ext = _ext(path)
+    path = require_nonempty_file(path)
+    ext = file_extension(path)
     reader = {"ply": _read_ply, "xyz": _read_xyz, "obj": _read_obj, "off": _read_off}.get(ext)
     if reader is None:
         raise IRBFError(f"{path}: unsupported point cloud extension '.{ext}' (use one of: "
@@ -251,7 +244,7 @@ def write_cloud(path, points, normals, like):
     from .mesh_io import atomic_write
 
     path = Path(path)
-    ext = _ext(path)
+    ext = file_extension(path)
     P = np.asarray(points, dtype=np.float64)
     N = None if normals is None else np.asarray(normals, dtype=np.float64)
     if P.shape[0] != like.points.shape[0]:

@@ -24,7 +24,7 @@ import numpy as np
 
 from .basis import AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients
 from .errors import IRBFError
-from .handles import Handle, check_handles
+from .handles import check_handles
 from .mesh_io import validate_mesh
 from .params import STAGES, IRBFParams, invalidated_stage
 from .precompute import CHUNK, precompute_cached
@@ -425,13 +425,9 @@ def validate_points_and_support(V, F, support, name="points"):
     """Check the posed points ``V`` (n, 3), their triangles ``F`` (None or (f, 3)) and a
     support surface ``(Vs, Fs)``; returns them as float64 / int64 arrays (F (0, 3) for
     points alone). Raises IRBFError naming ``name`` or the support surface."""
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    if V.ndim != 2 or V.shape[1] != 3 or V.shape[0] == 0:
-        raise IRBFError(f"{name}: no points (expected an n x 3 array of positions)")
-    bad = ~np.isfinite(V).all(axis=1)
-    if bad.any():
-        raise IRBFError(f"{name}: {int(bad.sum())} points have NaN or infinite coordinates "
-                        f"(first is point {int(np.flatnonzero(bad)[0])})")
+    from .pointcloud import check_points
+
+    V = check_points(V, name)
     if F is None or np.asarray(F).size == 0:
         F = np.zeros((0, 3), dtype=np.int64)
     else:

@@ -18,8 +18,19 @@ from .errors import IRBFError
 MESH_EXTENSIONS = ("obj", "ply", "off", "stl", "glb")
 
 
-def _extension(path: Path) -> str:
-    return path.suffix.lower().lstrip(".")
+def file_extension(path) -> str:
+    """The lower-case extension of ``path`` without its dot (``"ply"``)."""
+    return Path(path).suffix.lower().lstrip(".")
+
+
+def require_nonempty_file(path) -> Path:
+    """``path`` as a Path, or IRBFError naming it: missing, or empty."""
+    path = Path(path)
+    if not path.exists():
+        raise IRBFError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise IRBFError(f"{path}: file is empty")
+    return path
 
 
 def load_mesh(path):
@@ -45,7 +56,7 @@ def load_mesh(path):
 
     Examples
     --------
-    >>> V, F = load_mesh("assets/octopus.obj")  # doctest: +SKIP
+    >>> V, F = load_mesh("assets/tuning_fork.obj")  # doctest: +SKIP
     """
     import trimesh
 
@@ -54,7 +65,7 @@ def load_mesh(path):
         raise IRBFError(f"{path}: no such file")
     if path.is_dir():
         raise IRBFError(f"{path}: is a folder, not a mesh file")
-    ext = _extension(path)
+    ext = file_extension(path)
     if ext not in MESH_EXTENSIONS:
         raise IRBFError(f"{path}: unsupported extension '.{ext}' (use one of: "
                         + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
@@ -149,7 +160,7 @@ def save_mesh(path, V, F, overwrite=True):
     import trimesh
 
     path = Path(path)
-    ext = _extension(path)
+    ext = file_extension(path)
     if ext not in MESH_EXTENSIONS:
         raise IRBFError(f"{path}: cannot write '.{ext}' (use one of: "
                         + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import IRBFError
+from .mesh_io import file_extension, require_nonempty_file
 
 #: Extensions of tetrahedral meshes, and meshio's name of each format.
 VOLUME_FORMATS = {"mesh": "medit", "msh": "gmsh", "vtk": "vtk", "vtu": "vtu"}
@@ -45,10 +46,6 @@ class VolumeFile:
     options: dict = None
 
 
-def _ext(path):
-    return Path(path).suffix.lower().lstrip(".")
-
-
 @contextlib.contextmanager
 def quiet():
     """meshio prints warnings and errors of its own; the promise is one line of ours."""
@@ -72,12 +69,8 @@ def read_volume_mesh(path):
     """
     import meshio
 
-    path = Path(path)
-    if not path.exists():
-        raise IRBFError(f"{path}: no such file")
-    if path.stat().st_size == 0:
-        raise IRBFError(f"{path}: file is empty")
-    ext = _ext(path)
+    path = require_nonempty_file(path)
+    ext = file_extension(path)
     if ext not in VOLUME_FORMATS:
         raise IRBFError(f"{path}: unsupported volume mesh extension '.{ext}' (use one of: "
                         + ", ".join("." + e for e in VOLUME_EXTENSIONS) + ")")
@@ -115,7 +108,7 @@ def read_volume_mesh(path):
 def file_format(path):
     """meshio's format name and write options that reproduce the file at ``path``: a Gmsh
     file keeps its version (2.2 or 4.1) and its binary or ASCII body."""
-    ext = _ext(path)
+    ext = file_extension(path)
     if ext != "msh":
         return VOLUME_FORMATS[ext], {}
     with open(path, "rb") as f:
@@ -168,7 +161,7 @@ def write_volume_mesh(path, points, like):
     from .mesh_io import atomic_write
 
     path = Path(path)
-    ext = _ext(path)
+    ext = file_extension(path)
     if ext not in VOLUME_FORMATS:
         raise IRBFError(f"{path}: cannot write a volume mesh as '.{ext}' (use one of: "
                         + ", ".join("." + e for e in VOLUME_EXTENSIONS) + ")")

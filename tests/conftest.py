@@ -42,6 +42,23 @@ def capsule_deformer(capsule_mesh):
     return Deformer(V, F, IRBFParams(n_centers=60, grid_resolution=40))
 
 
+@pytest.fixture(scope="session")
+def egl():
+    """Polyscope initialised once on its headless EGL backend (Mesa), 1280x720; skips the
+    test where headless OpenGL is unavailable."""
+    ps = pytest.importorskip("polyscope")
+    try:
+        ps.set_allow_headless_backends(True)
+        if not ps.is_initialized():
+            ps.init("openGL3_egl")
+    except Exception as exc:  # Polyscope raises a plain RuntimeError without EGL
+        pytest.skip(f"headless OpenGL unavailable: {exc}")
+    ps.set_window_size(1280, 720)
+    # frame_tick would otherwise skip callbacks that come faster than the display rate.
+    ps.set_frame_tick_limit_fps_mode("ignore_limits")
+    return ps
+
+
 def end_handles(V, fraction=0.1):
     """Vertex ids of the bottom and top ``fraction`` of a shape along z."""
     z = V[:, 2]

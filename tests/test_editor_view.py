@@ -10,20 +10,6 @@ from irbf_editor import panels
 ps = pytest.importorskip("polyscope")
 
 
-@pytest.fixture(scope="module")
-def egl():
-    try:
-        ps.set_allow_headless_backends(True)
-        if not ps.is_initialized():
-            ps.init("openGL3_egl")
-    except Exception as exc:  # no EGL on this machine
-        pytest.skip(f"headless OpenGL unavailable: {exc}")
-    ps.set_window_size(1280, 720)
-    # frame_tick would otherwise skip callbacks that come faster than the display rate.
-    ps.set_frame_tick_limit_fps_mode("ignore_limits")
-    return ps
-
-
 @pytest.fixture()
 def view(egl, tmp_path):
     from irbf_editor.app import build

@@ -8,19 +8,6 @@ from irbf_core import save_mesh
 ps = pytest.importorskip("polyscope")
 
 
-@pytest.fixture(scope="module")
-def egl():
-    try:
-        ps.set_allow_headless_backends(True)
-        if not ps.is_initialized():
-            ps.init("openGL3_egl")
-    except Exception as exc:  # no EGL on this machine
-        pytest.skip(f"headless OpenGL unavailable: {exc}")
-    ps.set_window_size(1280, 720)
-    ps.set_frame_tick_limit_fps_mode("ignore_limits")
-    return ps
-
-
 def ticks(n=40):
     for _ in range(n):
         ps.frame_tick()
