@@ -26,7 +26,7 @@ INVALIDATES = {
     "distance": "precompute", "n_centers": "precompute", "sampling": "precompute",
     "sphere_method": "precompute", "grid_resolution": "precompute",
     "radius_factor": "precompute", "max_overlap": "precompute",
-    "min_sphere_radius": "precompute", "max_spheres": "precompute",
+    "min_sphere_radius": "precompute", "max_spheres": "precompute", "min_spheres": "precompute",
     "sphere_coverage": "precompute", "seed": "precompute",
     "proxy_threshold": "precompute", "proxy_size": "precompute",
     "kernel": "basis", "h": "basis", "rank_tol": "basis",
@@ -68,6 +68,7 @@ class IRBFParams:
     max_overlap: float = 0.5
     min_sphere_radius: float = 0.0015
     max_spheres: int = 20_000
+    min_spheres: int = 300
     sphere_coverage: float = 0.5
     kernel: str = "gaussian"
     rim_weight: float = 0.25
@@ -110,6 +111,8 @@ class IRBFParams:
         if self.proxy_threshold < 0 or self.proxy_size < 1:
             raise IRBFError(f"proxy_threshold must be >= 0 (0: never) and proxy_size >= 1 "
                             f"(got {self.proxy_threshold}, {self.proxy_size})")
+        if self.min_spheres < 0:
+            raise IRBFError(f"min_spheres must be >= 0 (got {self.min_spheres})")
         if self.iterations < 0:
             raise IRBFError(f"iterations must be >= 0 (got {self.iterations})")
         return self

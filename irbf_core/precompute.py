@@ -192,7 +192,8 @@ def precompute(V, F, params, progress=None, density=None, support=None):
     progress.report("spheres", 0.0)
     spheres = fill_spheres(grid, Sn, SF, method=p.sphere_method, radius_factor=p.radius_factor,
                            max_overlap=p.max_overlap, min_radius=p.min_sphere_radius,
-                           max_spheres=p.max_spheres, coverage=p.sphere_coverage, seed=p.seed)
+                           max_spheres=p.max_spheres, coverage=p.sphere_coverage, seed=p.seed,
+                           min_spheres=p.min_spheres)
     if frame.rotation is not None:
         spheres = symmetric_spheres(spheres)
     timings["spheres"] = clock() - t

@@ -14,6 +14,13 @@ some sphere, and the count follows from that rule.
 * ``skeleton``: spheres at samples of a curve skeleton of the voxel interior first (the seed's
   other way), then the same coverage rule completes them where thinning left a part empty.
 
+Coverage alone leaves a round part with a handful of large spheres: the medial balls of all its
+samples shrink to about one centre, and a sphere's rigidity acts through its few structure
+points, between which the part's surface is free. So the coverage spheres are topped up to
+``min_spheres`` by the seed's largest-first packing of the interior voxels (centres anywhere
+inside, radius ``radius_factor`` of the distance to the surface, pairwise overlap at most
+``max_overlap``), which fills round parts out to their surface.
+
 Surfaces that enclose no volume (a shell) take their candidates from the shell's voxels.
 """
 from __future__ import annotations
@@ -107,6 +114,29 @@ def greedy_sphere_selection(P, R, max_overlap, min_radius, max_count):
         blocked = sphere_overlap(P, R, P[i], R[i]) > max_overlap
         score[blocked] = -np.inf
     return np.asarray(chosen, dtype=np.int64)
+
+
+def top_up_spheres(spheres, centers, radii, count, max_overlap, min_radius=0.0):
+    """``spheres`` and, largest first, candidates (``centers`` (c, 3), ``radii`` (c,)) that
+    overlap none of them, nor each other, by more than ``max_overlap``, until there are
+    ``count`` spheres (or no candidate is left).
+
+    Returns
+    -------
+    Spheres
+    """
+    if len(spheres) >= count:
+        return spheres
+    centers = np.asarray(centers, dtype=np.float64)
+    radii = np.asarray(radii, dtype=np.float64)
+    free = radii >= max(min_radius, 1e-12)
+    for c, r in zip(spheres.centers, spheres.radii):
+        free &= sphere_overlap(centers, radii, c, r) <= max_overlap
+    ids = np.flatnonzero(free)
+    pick = ids[greedy_sphere_selection(centers[ids], radii[ids], max_overlap, min_radius,
+                                       count - len(spheres))]
+    return Spheres(np.vstack([spheres.centers, centers[pick]]),
+                   np.concatenate([spheres.radii, radii[pick]]))
 
 
 def prune_spheres(spheres, max_overlap=0.5, min_radius=0.0):
@@ -353,7 +383,7 @@ def cover_samples(samples, candidates, radius_factor=0.9, coverage=0.5, max_over
 
 def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.5,
                  min_radius=0.0015, max_spheres=20_000, coverage=0.5, samples=SURFACE_SAMPLES,
-                 seed=0):
+                 seed=0, min_spheres=0):
     """Fill the interior of a shape with spheres that cover every part (module doc).
 
     Parameters
@@ -375,6 +405,9 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
         Every surface sample lies within ``coverage`` times its local thickness of a sphere.
     samples : int
         Surface samples whose coverage is checked.
+    min_spheres : int
+        Fewest spheres: the coverage spheres are topped up to this count by a largest-first
+        packing of the interior (module doc).
 
     Returns
     -------
@@ -385,7 +418,7 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
         raise IRBFError(f"unknown sphere method '{method}' (use one of: {', '.join(SPHERE_METHODS)})")
     if grid.is_shell:
         return _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres,
-                              coverage, samples, seed)
+                              coverage, samples, seed, min_spheres)
     medial = medial_samples(*_medial_surface(V, F), samples, seed)
     start = None
     if method == "skeleton":
@@ -396,6 +429,10 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
         start = Spheres(P[keep], R[keep])
     spheres, _ = cover_samples(medial, (medial.centers, medial.radii), radius_factor, coverage,
                                max_overlap, min_radius, max_spheres, start=start)
+    if len(spheres) < min_spheres:
+        P = grid.voxel_centers(grid.inside_indices())
+        spheres = top_up_spheres(spheres, P, radius_factor * unsigned_distance(V, F, P),
+                                 min(min_spheres, max_spheres), max_overlap, min_radius)
     if len(spheres) == 0:
         spheres = _deepest_voxel(grid, V, F, radius_factor)
     # The rule, exactly: radius = radius_factor x the centre's distance to the surface.
@@ -425,7 +462,7 @@ def _deepest_voxel(grid, V, F, radius_factor):
 
 
 def _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres, coverage,
-                   samples, seed):
+                   samples, seed, min_spheres=0):
     """Spheres of a shell (a surface without volume): candidates are the shell's voxels, with
     their voxel depth, and every surface sample's thickness is the shell's half-thickness."""
     ijk = grid.inside_indices()
@@ -438,6 +475,8 @@ def _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spher
     medial = MedialSamples(points=points, centers=points, radii=thickness, thickness=thickness)
     spheres, _ = cover_samples(medial, (P, R), radius_factor, coverage, max_overlap,
                                min_radius, max_spheres)
+    spheres = top_up_spheres(spheres, P, radius_factor * R, min(min_spheres, max_spheres),
+                             max_overlap, min_radius)
     if len(spheres) == 0:
         spheres = Spheres(P[[0]], radius_factor * R[[0]])
     return spheres

@@ -419,6 +419,7 @@ def parameters_section(view):
     if changed:
         try_command(m, m.set_param, "sampling", methods[pick])
     param_slider(view, "sphere coverage", "sphere_coverage", float, 0.2, 1.5)
+    param_slider(view, "fewest spheres", "min_spheres", int, 0, 2000)
     param_slider(view, "max overlap", "max_overlap", float, 0.0, 0.9)
     param_slider(view, "h", "h", float, 0.02, 0.5)
     param_slider(view, "rim weight", "rim_weight", float, 0.0, 1.0)

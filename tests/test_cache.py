@@ -94,7 +94,7 @@ def test_progress_reports_stages_in_order_and_can_cancel(mesh):
 PRECOMPUTE_CHANGES = [("distance", "fmm"), ("n_centers", 21), ("sampling", "random"),
                       ("sphere_method", "skeleton"), ("grid_resolution", 26),
                       ("radius_factor", 0.8), ("max_overlap", 0.4), ("min_sphere_radius", 0.01),
-                      ("max_spheres", 30), ("sphere_coverage", 0.8), ("seed", 3), ("proxy_threshold", 100),
+                      ("max_spheres", 30), ("min_spheres", 10), ("sphere_coverage", 0.8), ("seed", 3), ("proxy_threshold", 100),
                       ("proxy_size", 50)]
 CHEAP = dict(n_centers=20, grid_resolution=24, max_spheres=40)
 

@@ -140,3 +140,30 @@ def test_a_thin_limbed_shape_bends_without_spikes(thin_bend, method):
     s = stretch_summary(V, d.vertices(), F)
     assert s["max_edge_stretch"] <= THIN_BEND_BOUND[method] * arap, (s, arap)
     assert s["p999_edge_stretch"] <= THIN_BEND_P999[method], s
+
+
+@pytest.fixture(scope="module")
+def open_head_bend():
+    from irbf_core.metrics import stretch_summary
+    from irbf_core.shapes import open_head
+
+    V, F = open_head(1, faces=6000)
+    handles = bend_of_longest_axis(V)
+    return V, F, handles, stretch_summary(V, libigl_arap(V, F, handles), F)["max_edge_stretch"]
+
+
+def test_an_open_surface_bends_without_crumpling(open_head_bend):
+    # A head cut open at the neck, bent ear to ear: its skull is one round part, whose medial
+    # balls all shrink to one centre. With only the spheres coverage needs (56 here, one of
+    # them the skull's) the skull's surface lay between a few structure points and crumpled
+    # into sheets (max stretch 12.3; 1.75 with a floor of 200, 1.70 with 300).
+    from irbf_core.metrics import stretch_summary
+
+    V, F, handles, arap = open_head_bend
+    d = Deformer(V, F, IRBFParams())
+    assert len(d.spheres) >= IRBFParams().min_spheres
+    d.set_handles(handles)
+    d.solve(200)
+    s = stretch_summary(V, d.vertices(), F)
+    assert s["max_edge_stretch"] <= max(4.0, 2.0 * arap), (s, arap)
+    assert s["p999_edge_stretch"] <= 2.0, s

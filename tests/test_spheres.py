@@ -86,3 +86,24 @@ def test_every_part_of_a_thin_limbed_shape_is_covered(thin_limbed):
     assert np.max(near) <= 0.01
     assert s.radii.min() < 0.01  # spheres as thin as the legs exist
     assert 30 <= len(s) <= 2000
+
+
+def test_a_round_part_is_filled_to_the_floor_beyond_its_one_medial_ball():
+    # Every medial ball of a ball shrinks towards its centre: coverage alone takes a handful of
+    # large spheres, whose structure points leave the surface between them free. The floor
+    # packs the interior.
+    m = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)
+    grid = voxelize_interior(V, F, resolution=48)
+    alone = fill_spheres(grid, V, F)
+    assert len(alone) <= 6
+    s = fill_spheres(grid, V, F, min_spheres=60)
+    assert len(s) == 60
+    assert np.allclose(s.centers[:len(alone)], alone.centers)  # coverage's spheres come first
+    assert winding_number_inside(V, F, s.centers).all()
+    assert np.allclose(s.radii, 0.9 * unsigned_distance(V, F, s.centers), rtol=1e-9, atol=0)
+    # The added spheres overlap no other by more than max_overlap (coverage's may, see above).
+    assert overlaps(s)[len(alone):].max() <= 0.5 + 1e-9
+    # Spread through the ball, not heaped on one side: every octant holds spheres.
+    octant = (s.centers > 0) @ np.array([1, 2, 4])
+    assert np.bincount(octant, minlength=8).min() >= 3
