@@ -416,9 +416,10 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
     """
     if method not in SPHERE_METHODS:
         raise IRBFError(f"unknown sphere method '{method}' (use one of: {', '.join(SPHERE_METHODS)})")
+    floor = min(min_spheres, max_spheres)
     if grid.is_shell:
         return _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres,
-                              coverage, samples, seed, min_spheres)
+                              coverage, samples, seed, floor)
     medial = medial_samples(*_medial_surface(V, F), samples, seed)
     start = None
     if method == "skeleton":
@@ -429,10 +430,10 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
         start = Spheres(P[keep], R[keep])
     spheres, _ = cover_samples(medial, (medial.centers, medial.radii), radius_factor, coverage,
                                max_overlap, min_radius, max_spheres, start=start)
-    if len(spheres) < min_spheres:
+    if len(spheres) < floor:  # the voxels' distances only when they are needed
         P = grid.voxel_centers(grid.inside_indices())
-        spheres = top_up_spheres(spheres, P, radius_factor * unsigned_distance(V, F, P),
-                                 min(min_spheres, max_spheres), max_overlap, min_radius)
+        spheres = top_up_spheres(spheres, P, radius_factor * unsigned_distance(V, F, P), floor,
+                                 max_overlap, min_radius)
     if len(spheres) == 0:
         spheres = _deepest_voxel(grid, V, F, radius_factor)
     # The rule, exactly: radius = radius_factor x the centre's distance to the surface.
@@ -464,7 +465,8 @@ def _deepest_voxel(grid, V, F, radius_factor):
 def _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres, coverage,
                    samples, seed, min_spheres=0):
     """Spheres of a shell (a surface without volume): candidates are the shell's voxels, with
-    their voxel depth, and every surface sample's thickness is the shell's half-thickness."""
+    their voxel depth, and every surface sample's thickness is the shell's half-thickness;
+    topped up to ``min_spheres`` (already at most ``max_spheres``) from the same voxels."""
     ijk = grid.inside_indices()
     if ijk.shape[0] == 0:
         raise IRBFError("the shape has no interior at this grid resolution; raise the resolution")
@@ -475,8 +477,7 @@ def _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spher
     medial = MedialSamples(points=points, centers=points, radii=thickness, thickness=thickness)
     spheres, _ = cover_samples(medial, (P, R), radius_factor, coverage, max_overlap,
                                min_radius, max_spheres)
-    spheres = top_up_spheres(spheres, P, radius_factor * R, min(min_spheres, max_spheres),
-                             max_overlap, min_radius)
+    spheres = top_up_spheres(spheres, P, radius_factor * R, min_spheres, max_overlap, min_radius)
     if len(spheres) == 0:
         spheres = Spheres(P[[0]], radius_factor * R[[0]])
     return spheres
