@@ -3,9 +3,9 @@
 Maximising ``tr(M^T C)`` over rotations M is Horn's problem: with the 4x4 symmetric matrix N(C),
 the best rotation is the quaternion of N's largest eigenvalue (Horn 1987; the characteristic
 polynomial route of Theobald's QCP, 2005). Per sphere: Newton's method on the quartic from an
-upper bound gives the eigenvalue, one inverse-iteration step from the previous quaternion gives
-the eigenvector. Compiled with numba because a batched LAPACK SVD costs about 1 us per 3x3
-matrix here, which alone would exceed the frame budget.
+upper bound gives the eigenvalue, the adjugate of the shifted matrix applied to the previous
+quaternion gives the eigenvector. Compiled with numba because a batched LAPACK SVD costs about
+1 us per 3x3 matrix here, which alone would exceed the frame budget.
 ``fit_rotations_svd`` is the exact reference (batched SVD), used by tests.
 """
 from __future__ import annotations
@@ -25,112 +25,108 @@ def fit_rotations_svd(C):
     return R
 
 
-@numba.njit(cache=True)
-def _solve4(M, x):
-    """Solve the 4x4 system M y = x in place (x becomes y, M is destroyed); partial pivoting."""
-    for k in range(4):
-        p = k
-        for i in range(k + 1, 4):
-            if abs(M[i, k]) > abs(M[p, k]):
-                p = i
-        if p != k:
-            for j in range(4):
-                M[k, j], M[p, j] = M[p, j], M[k, j]
-            x[k], x[p] = x[p], x[k]
-        if M[k, k] == 0.0:
-            M[k, k] = 1e-300
-        for i in range(k + 1, 4):
-            f = M[i, k] / M[k, k]
-            for j in range(k, 4):
-                M[i, j] -= f * M[k, j]
-            x[i] -= f * x[k]
-    for k in range(3, -1, -1):
-        acc = x[k]
-        for j in range(k + 1, 4):
-            acc -= M[k, j] * x[j]
-        x[k] = acc / M[k, k]
-
-
-@numba.njit(cache=True)
-def _det4(N):
-    s0 = N[0, 0] * N[1, 1] - N[1, 0] * N[0, 1]
-    s1 = N[0, 0] * N[1, 2] - N[1, 0] * N[0, 2]
-    s2 = N[0, 0] * N[1, 3] - N[1, 0] * N[0, 3]
-    s3 = N[0, 1] * N[1, 2] - N[1, 1] * N[0, 2]
-    s4 = N[0, 1] * N[1, 3] - N[1, 1] * N[0, 3]
-    s5 = N[0, 2] * N[1, 3] - N[1, 2] * N[0, 3]
-    c5 = N[2, 2] * N[3, 3] - N[3, 2] * N[2, 3]
-    c4 = N[2, 1] * N[3, 3] - N[3, 1] * N[2, 3]
-    c3 = N[2, 1] * N[3, 2] - N[3, 1] * N[2, 2]
-    c2 = N[2, 0] * N[3, 3] - N[3, 0] * N[2, 3]
-    c1 = N[2, 0] * N[3, 2] - N[3, 0] * N[2, 2]
-    c0 = N[2, 0] * N[3, 1] - N[3, 0] * N[2, 1]
-    return s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
-
-
-@numba.njit(cache=True)
-def _horn_one(C, q, R, b, N, v, x):
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _horn_one(C, q, R, b):
+    """Sphere b: the rotation maximising tr(M^T C_b) into R[b] and its quaternion into q[b]
+    (q[b] holds the previous one on entry: where the optimum is not unique, the one nearest it).
+    Scalar code only: no small arrays, no pivoting branches."""
     # Horn's notation: S_xy = sum_i a_x b_y = C[y, x].
     Sxx, Sxy, Sxz = C[b, 0, 0], C[b, 1, 0], C[b, 2, 0]
     Syx, Syy, Syz = C[b, 0, 1], C[b, 1, 1], C[b, 2, 1]
     Szx, Szy, Szz = C[b, 0, 2], C[b, 1, 2], C[b, 2, 2]
-    N[0, 0] = Sxx + Syy + Szz
-    N[0, 1] = Syz - Szy
-    N[0, 2] = Szx - Sxz
-    N[0, 3] = Sxy - Syx
-    N[1, 1] = Sxx - Syy - Szz
-    N[1, 2] = Sxy + Syx
-    N[1, 3] = Szx + Sxz
-    N[2, 2] = -Sxx + Syy - Szz
-    N[2, 3] = Syz + Szy
-    N[3, 3] = -Sxx - Syy + Szz
-    for i in range(4):
-        for j in range(i):
-            N[i, j] = N[j, i]
-    # Characteristic polynomial of Horn's traceless N: l^4 + a2 l^2 + a1 l + a0 with
-    # a2 = -2 |C|_F^2 and a1 = -8 det(C) (Theobald 2005).
-    tr2 = 0.0
-    for j in range(3):
-        for k in range(3):
-            tr2 += C[b, j, k] * C[b, j, k]
-    a2 = -2.0 * tr2
-    tr2 *= 4.0  # tr(N^2)
-    a1 = -8.0 * (C[b, 0, 0] * (C[b, 1, 1] * C[b, 2, 2] - C[b, 1, 2] * C[b, 2, 1])
-                 - C[b, 0, 1] * (C[b, 1, 0] * C[b, 2, 2] - C[b, 1, 2] * C[b, 2, 0])
-                 + C[b, 0, 2] * (C[b, 1, 0] * C[b, 2, 1] - C[b, 1, 1] * C[b, 2, 0]))
-    a0 = _det4(N)
-    w = np.sqrt(q[b, 0] ** 2 + q[b, 1] ** 2 + q[b, 2] ** 2 + q[b, 3] ** 2)
-    if not w > 0.0:
-        q[b, 0], q[b, 1], q[b, 2], q[b, 3], w = 1.0, 0.0, 0.0, 0.0, 1.0
-    if tr2 > 0.0:
-        # Newton from sqrt(tr N^2) >= l_max, where P is convex: monotone convergence.
-        # Converges quadratically; stop at 1e-11 relative, where rounding takes over (the
-        # inverse iteration below tolerates an inexact shift).
-        lam = np.sqrt(tr2)
-        for _ in range(50):
-            P = ((lam * lam + a2) * lam + a1) * lam + a0
-            dP = (4.0 * lam * lam + 2.0 * a2) * lam + a1
-            if not dP > 0.0:
-                break
-            step = P / dP
-            lam -= step
-            if abs(step) <= 1e-11 * lam:
-                break
-        # One inverse-iteration step from the warm quaternion: the shift is (nearly) exact,
-        # so it lands in the top eigenspace, at the point nearest the previous rotation.
-        scale = np.sqrt(tr2)
-        for i in range(4):
-            N[i, i] -= lam + 1e-10 * scale
-            v[i] = q[b, i] / w
-            x[i] = v[i]
-        _solve4(N, x)
-        nx = np.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2)
-        if nx > 0.0 and np.isfinite(nx):
-            sgn = 1.0 if (x[0] * v[0] + x[1] * v[1] + x[2] * v[2] + x[3] * v[3]) >= 0.0 else -1.0
-            for i in range(4):
-                q[b, i] = sgn * x[i] / nx
-    w = np.sqrt(q[b, 0] ** 2 + q[b, 1] ** 2 + q[b, 2] ** 2 + q[b, 3] ** 2)
-    w0, w1, w2, w3 = q[b, 0] / w, q[b, 1] / w, q[b, 2] / w, q[b, 3] / w
+    n00 = Sxx + Syy + Szz
+    n01 = Syz - Szy
+    n02 = Szx - Sxz
+    n03 = Sxy - Syx
+    n11 = Sxx - Syy - Szz
+    n12 = Sxy + Syx
+    n13 = Szx + Sxz
+    n22 = -Sxx + Syy - Szz
+    n23 = Syz + Szy
+    n33 = -Sxx - Syy + Szz
+    fro = (Sxx * Sxx + Sxy * Sxy + Sxz * Sxz + Syx * Syx + Syy * Syy + Syz * Syz
+           + Szx * Szx + Szy * Szy + Szz * Szz)
+    a2 = -2.0 * fro
+    a1 = -8.0 * (Sxx * (Syy * Szz - Szy * Syz) - Syx * (Sxy * Szz - Szy * Sxz)
+                 + Szx * (Sxy * Syz - Syy * Sxz))
+    # det N = a0 by the 2x2 minors of its first two and its last two rows
+    s0 = n00 * n11 - n01 * n01
+    s1 = n00 * n12 - n01 * n02
+    s2 = n00 * n13 - n01 * n03
+    s3 = n01 * n12 - n11 * n02
+    s4 = n01 * n13 - n11 * n03
+    s5 = n02 * n13 - n12 * n03
+    c5 = n22 * n33 - n23 * n23
+    c4 = n12 * n33 - n13 * n23
+    c3 = n12 * n23 - n13 * n22
+    c2 = n02 * n33 - n03 * n23
+    c1 = n02 * n23 - n03 * n22
+    c0 = n02 * n13 - n03 * n12
+    a0 = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
+    # Newton from above on the quartic, which is convex beyond its largest root: monotone. The
+    # start sqrt(3) |C|_F >= s1 + s2 + s3 >= l_max is nearly exact for C near a rotation (two or
+    # three steps); stop at 1e-11 relative, where rounding takes over.
+    lam = np.sqrt(3.0 * fro)
+    for _ in range(50):
+        P = ((lam * lam + a2) * lam + a1) * lam + a0
+        dP = (4.0 * lam * lam + 2.0 * a2) * lam + a1
+        if not dP > 0.0:
+            break
+        step = P / dP
+        lam -= step
+        if abs(step) <= 1e-11 * lam:
+            break
+    # At the top eigenvalue the adjugate of A = N - lam is c u u^T: applied to the previous
+    # quaternion it gives the eigenvector nearest it (one step of inverse iteration, det A
+    # folded out). The shift keeps A off exact singularity.
+    lam += 1e-10 * 2.0 * np.sqrt(fro)
+    m00, m11, m22, m33 = n00 - lam, n11 - lam, n22 - lam, n33 - lam
+    s0 = m00 * m11 - n01 * n01
+    s1 = m00 * n12 - n01 * n02
+    s2 = m00 * n13 - n01 * n03
+    s3 = n01 * n12 - m11 * n02
+    s4 = n01 * n13 - m11 * n03
+    s5 = n02 * n13 - n12 * n03
+    c5 = m22 * m33 - n23 * n23
+    c4 = n12 * m33 - n13 * n23
+    c3 = n12 * n23 - n13 * m22
+    c2 = n02 * m33 - n03 * n23
+    c1 = n02 * n23 - n03 * m22
+    c0 = n02 * n13 - n03 * n12
+    j00 = m11 * c5 - n12 * c4 + n13 * c3
+    j01 = -n01 * c5 + n02 * c4 - n03 * c3
+    j02 = n13 * s5 - n23 * s4 + m33 * s3
+    j03 = -n12 * s5 + m22 * s4 - n23 * s3
+    j11 = m00 * c5 - n02 * c2 + n03 * c1
+    j12 = -n03 * s5 + n23 * s2 - m33 * s1
+    j13 = n02 * s5 - m22 * s2 + n23 * s1
+    j22 = n03 * s4 - n13 * s2 + m33 * s0
+    j23 = -n02 * s4 + n12 * s2 - n23 * s0
+    j33 = n02 * s3 - n12 * s1 + m22 * s0
+    v0, v1, v2, v3 = q[b, 0], q[b, 1], q[b, 2], q[b, 3]
+    x0 = j00 * v0 + j01 * v1 + j02 * v2 + j03 * v3
+    x1 = j01 * v0 + j11 * v1 + j12 * v2 + j13 * v3
+    x2 = j02 * v0 + j12 * v1 + j22 * v2 + j23 * v3
+    x3 = j03 * v0 + j13 * v1 + j23 * v2 + j33 * v3
+    # warm start nearly orthogonal to the answer: the adjugate's largest column instead
+    k0, k1, k2, k3, best = j00, j01, j02, j03, abs(j00)
+    if abs(j11) > best:
+        k0, k1, k2, k3, best = j01, j11, j12, j13, abs(j11)
+    if abs(j22) > best:
+        k0, k1, k2, k3, best = j02, j12, j22, j23, abs(j22)
+    if abs(j33) > best:
+        k0, k1, k2, k3, best = j03, j13, j23, j33, abs(j33)
+    nx = x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3
+    nk = k0 * k0 + k1 * k1 + k2 * k2 + k3 * k3
+    if nx < 1e-6 * nk:
+        x0, x1, x2, x3, nx = k0, k1, k2, k3, nk
+    sgn = 1.0 if x0 * v0 + x1 * v1 + x2 * v2 + x3 * v3 >= 0.0 else -1.0
+    if nx > 0.0 and nx < np.inf:
+        s = sgn / np.sqrt(nx)
+        w0, w1, w2, w3 = s * x0, s * x1, s * x2, s * x3
+    else:
+        s = 1.0 / np.sqrt(v0 * v0 + v1 * v1 + v2 * v2 + v3 * v3)
+        w0, w1, w2, w3 = s * v0, s * v1, s * v2, s * v3
     q[b, 0], q[b, 1], q[b, 2], q[b, 3] = w0, w1, w2, w3
     R[b, 0, 0] = w0 * w0 + w1 * w1 - w2 * w2 - w3 * w3
     R[b, 0, 1] = 2.0 * (w1 * w2 - w0 * w3)
@@ -142,15 +138,11 @@ def _horn_one(C, q, R, b, N, v, x):
     R[b, 2, 1] = 2.0 * (w2 * w3 + w0 * w1)
     R[b, 2, 2] = w0 * w0 - w1 * w1 - w2 * w2 + w3 * w3
 
-
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _local_step(GY, rest, targets, weights, q, out):
     nb = GY.shape[0]
     C = np.zeros((nb, 3, 3))
     R = np.empty((nb, 3, 3))
-    N = np.empty((4, 4))
-    v = np.empty(4)
-    x = np.empty(4)
     energy = 0.0
     n_edges = GY.shape[1]
     for b in range(nb):
@@ -160,7 +152,7 @@ def _local_step(GY, rest, targets, weights, q, out):
                 dj = w * (rest[b, i, j] + GY[b, i, j])
                 for k in range(3):
                     C[b, j, k] += dj * targets[b, i, k]
-        _horn_one(C, q, R, b, N, v, x)
+        _horn_one(C, q, R, b)
         for i in range(n_edges):
             w = weights[b, i]
             for j in range(3):
@@ -204,13 +196,10 @@ def local_step(GY, rest, targets, weights, quaternions):
     return out, e
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _horn_rotations(C, q, R):
-    N = np.empty((4, 4))
-    v = np.empty(4)
-    x = np.empty(4)
     for b in range(C.shape[0]):
-        _horn_one(C, q, R, b, N, v, x)
+        _horn_one(C, q, R, b)
 
 
 def fit_rotations_warm(C, quaternions):
