@@ -55,6 +55,7 @@ def arap_iteration(V, F, handles, repeat=5):
 
 def main():
     from irbf_core import Deformer, Handle, IRBFParams, load_mesh, warm_kernels
+    from irbf_core.threads import single_threaded
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mesh", default="armadillo.obj")
@@ -79,12 +80,13 @@ def main():
 
         def frame(T, handles=None):
             t = time.perf_counter()
-            if handles is not None:
-                d.set_handles(handles)
-            else:
-                d.set_handle_transforms([np.eye(4), T])
-            d.solve(args.iterations)
-            d.display_vertices()
+            with single_threaded():  # as EditorModel.step: the thread limits set once a frame
+                if handles is not None:
+                    d.set_handles(handles)
+                else:
+                    d.set_handle_transforms([np.eye(4), T])
+                d.solve(args.iterations)
+                d.display_vertices()
             return time.perf_counter() - t
 
         T = np.eye(4)

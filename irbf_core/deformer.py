@@ -33,7 +33,7 @@ from .progress import Progress
 from .proxy import JACOBIAN_STEP, display_positions, jacobian_points
 from .rigidity import octahedron_weights
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
-from .solver import (energy, group_constraint_terms, group_moments, group_targets,
+from .solver import (AndersonHistory, energy, group_constraint_terms, group_moments, group_targets,
                      rigidity_system, solver_precompute, solver_solve)
 from .threads import single_threaded
 
@@ -103,6 +103,7 @@ class Deformer:
         first = STAGES.index(stage)
         if first <= STAGES.index("basis"):
             self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol)
+            self._group_grams = {}  # B_g^T B_g per handle's vertex set, rows of this basis
         if first <= STAGES.index("weights"):
             self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
             self._bending_weights = bending.reshape(-1)
@@ -122,10 +123,25 @@ class Deformer:
                 ids = self._constrained if self._constrained is not None else np.zeros(0, np.int64)
                 B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
                 self._solver = solver_precompute(None, None, B, p.lam, p.constraint_weight,
-                                                 p.constraint_mode, system=self._system)
+                                                 p.constraint_mode, system=self._system,
+                                                 BtB=self._constraint_gram(ids, B))
                 self._moments = group_moments(self._solver, self._groups)
             self.timings["factor"] = time.perf_counter() - t
         return self._solver
+
+    def _constraint_gram(self, ids, B):
+        """``B^T B`` as a sum over the handles, each handle's part kept while its vertices stay
+        the same: adding, moving or removing one handle recomputes only what changed."""
+        grams, total = {}, np.zeros((B.shape[1], B.shape[1]))
+        for rows in self._groups:
+            key = ids[rows].tobytes()
+            part = self._group_grams.get(key)
+            if part is None:
+                part = B[rows].T @ B[rows]
+            grams[key] = part
+            total += part
+        self._group_grams = grams
+        return total
 
     # ----------------------------------------------------------------- the precomputation
     @property
@@ -456,9 +472,10 @@ def warm_cache(V, F, params=None, cache=True, progress=None, density=None, suppo
 
 def warm_kernels():
     """Compile (or load from numba's on-disk cache) the compiled kernels a frame uses: the local
-    step's rotations and the proxy display, on tiny inputs of the types a frame passes. Call it
-    while something else waits anyway (the precomputation), so that the first drag runs at
-    full speed instead of compiling for seconds. Returns the seconds it took."""
+    step's rotations, the solver's acceleration and the display, on tiny inputs of the types a
+    frame passes. Call it while something else waits anyway (the precomputation), so that the
+    first drag runs at full speed instead of compiling for seconds. Returns the seconds it
+    took."""
     from .proxy import Proxy, display_positions
     from .rotations import fit_rotations_warm, local_step
 
@@ -469,6 +486,9 @@ def warm_kernels():
     local_step(edges, edges, edges, np.ones((2, 3)), q)
     fit_rotations_warm(edges, q)
     matrices_to_quaternions(np.tile(np.eye(3), (2, 1, 1)))
+    history = AndersonHistory(2)
+    for _ in range(3):
+        history.extrapolate(rng.normal(size=3), rng.normal(size=3), rng.normal(size=2))
     points = rng.normal(size=(4, 3)).astype(np.float32)
     proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
     display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),

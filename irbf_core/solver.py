@@ -16,6 +16,7 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import scipy.linalg
 
@@ -41,6 +42,8 @@ class SolverData:
     weights : (nb, E) float64 array
     GtW : (K, E nb) float64 array
         ``G^T diag(w)``, the right-hand side operator.
+    G32, GtW32 : float32 arrays
+        ``G`` and ``GtW`` for the iterations' two products (see :func:`_edge_products`).
     B : (nc, K) float64 array
         Basis rows of the constrained points.
     mode : {"soft", "hard"}
@@ -59,11 +62,16 @@ class SolverData:
     H_inv : (K, K) float64 array or None
         Inverse of the soft system matrix from its Cholesky factor: for K of a few hundred one
         small matrix product per iteration is several times cheaper than a LAPACK call.
+    Q_energy : (K, K) float64 array
+        Every quadratic term of the energy in the displacement Y but the spheres' (lambda,
+        the rotation-free term, soft constraints): one product evaluates them all.
     """
 
     G: np.ndarray
     weights: np.ndarray
     GtW: np.ndarray
+    G32: np.ndarray
+    GtW32: np.ndarray
     B: np.ndarray
     mode: str
     lam: float
@@ -74,6 +82,7 @@ class SolverData:
     BtB: np.ndarray
     H_inv: np.ndarray = None
     Q_free: np.ndarray = None
+    Q_energy: np.ndarray = None
 
     @property
     def K(self):
@@ -90,6 +99,7 @@ class RigiditySystem:
     G : (E nb, K) float64 array
     weights : (nb, E) float64 array
     GtW : (K, E nb) float64 array
+    G32, GtW32 : float32 arrays
     H : (K, K) float64 array
         ``G^T diag(w) G + Q_free + lambda (on the RBF rows) + a tiny affine gauge``.
     Q_free : (K, K) float64 array or None
@@ -99,6 +109,8 @@ class RigiditySystem:
     G: np.ndarray
     weights: np.ndarray
     GtW: np.ndarray
+    G32: np.ndarray
+    GtW32: np.ndarray
     H: np.ndarray
     Q_free: np.ndarray
     lam: float
@@ -128,12 +140,12 @@ def rigidity_system(G, weights, lam, free_rows=None, free_weights=None):
         Q_free = (D * np.asarray(free_weights, dtype=np.float64).reshape(-1)[:, None]).T @ D
         H += Q_free
     H[np.diag_indices(K)] += lam * (1.0 - affine) + AFFINE_GAUGE * affine
-    return RigiditySystem(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, H=H, Q_free=Q_free,
-                          lam=float(lam))
+    return RigiditySystem(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, G32=G.astype(np.float32),
+                          GtW32=GtW.astype(np.float32), H=H, Q_free=Q_free, lam=float(lam))
 
 
 def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", max_hard=None,
-                      free_rows=None, free_weights=None, system=None):
+                      free_rows=None, free_weights=None, system=None, BtB=None):
     """Build and factor the global step.
 
     Parameters
@@ -163,6 +175,9 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     system : RigiditySystem or None
         :func:`rigidity_system` of the same G, weights, lam and free term, when the caller keeps
         one (then those arguments are not read again).
+    BtB : (K, K) float64 array or None
+        ``B^T B`` when the caller has it (a sum of per-handle parts kept from the last handle
+        set): for thousands of constrained points it is the bulk of a new handle set's cost.
 
     Returns
     -------
@@ -184,6 +199,7 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     if auto:
         mode = "hard" if 0 < nc <= max_hard else "soft"
     factor = None
+    BtB = B.T @ B if BtB is None else np.asarray(BtB, dtype=np.float64)
     if mode == "hard":
         if nc > K - AFFINE_ROWS:
             raise IRBFError(f"{nc} constrained points are too many for hard constraints with "
@@ -196,19 +212,25 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
             mode = "soft"  # points too close for the basis to tell apart: meet them softly
     if mode == "soft":
         if nc:
-            H += (constraint_weight / nc) * (B.T @ B)
+            H += (constraint_weight / nc) * BtB
         try:
             factor = scipy.linalg.cho_factor(H, lower=False, check_finite=False)
         except np.linalg.LinAlgError:
             raise IRBFError("the global system is not positive definite; increase lambda") from None
     H_inv = None
+    Q_energy = np.diag(system.lam * (np.arange(K) >= AFFINE_ROWS))
+    if Q_free is not None:
+        Q_energy += Q_free
     if mode == "soft":
         H_inv = scipy.linalg.cho_solve(factor, np.eye(K), check_finite=False)
-    return SolverData(G=G, weights=w, GtW=GtW, B=B, mode=mode, lam=system.lam,
+        if nc:
+            Q_energy += (constraint_weight / nc) * BtB
+    return SolverData(G=G, weights=w, GtW=GtW, G32=system.G32,
+                      GtW32=system.GtW32, B=B, mode=mode, lam=system.lam,
                       constraint_weight=float(constraint_weight), factor=factor,
                       rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
                       rest_points=B[:, :3].copy(),
-                      BtB=B.T @ B, H_inv=H_inv, Q_free=Q_free)
+                      BtB=BtB, H_inv=H_inv, Q_free=Q_free, Q_energy=Q_energy)
 
 
 def _hard_factor(H, B):
@@ -329,16 +351,16 @@ class _SoftTerm:
                 D = Q - data.rest_points
                 self.BtD = data.B.T @ D
                 self.DtD = float(np.sum(D * D))
-            self.BtB = data.BtB
 
     def rhs(self, K):
         return self.scale * self.BtD if self.active else np.zeros((K, 3))
 
-    def energy(self, Y):
+    def linear_energy(self, Y):
+        """The terms of the energy below second order in Y (the second order is in
+        ``SolverData.Q_energy``)."""
         if not self.active:
             return 0.0
-        value = np.sum(Y * (self.BtB @ Y)) - 2.0 * np.sum(Y * self.BtD) + self.DtD
-        return self.scale * max(float(value), 0.0)
+        return self.scale * (self.DtD - 2.0 * float(np.sum(Y * self.BtD)))
 
 
 def _global_step(data, rhs, Q):
@@ -385,13 +407,27 @@ def _free_energy(data, Y):
     return float(np.sum(Y * (data.Q_free @ Y)))
 
 
-def _local(data, targets, soft, Y, quaternions):
-    """Local step at displacement Y: rotated targets (E nb, 3) for the right-hand side, and the
-    energy of Y with those (optimal) rotations."""
-    GY = (data.G @ Y).reshape(data.weights.shape + (3,))
-    rotated, e = local_step(GY, data.rest_edges, targets, data.weights, quaternions)
-    a = Y[AFFINE_ROWS:].ravel()
-    e += data.lam * float(a @ a) + soft.energy(Y) + _free_energy(data, Y)
+def _edge_products(data, Y):
+    """``G Y`` (E nb, 3) for a displacement Y (K, 3), in float32.
+
+    It and :func:`_rhs` are the iteration's two passes over a matrix of E nb x K; in float64
+    (2.6 MB each on the armadillo) they did not stay in a core's cache, and float32 halved the
+    iteration's time. The rounding (1e-7 of the displacement) is far below a pixel, and hard
+    constraints stay exact: they are met by the float64 KKT solve."""
+    return (data.G32 @ Y.astype(np.float32)).astype(np.float64)
+
+
+def _rhs(data, rotated, rhs0):
+    """Right-hand side ``G^T W rotated + rhs0`` of the global step, the product in float32."""
+    return (data.GtW32 @ rotated.astype(np.float32)).astype(np.float64) + rhs0
+
+
+def _local(data, targets, soft, Y, GY, quaternions):
+    """Local step at displacement Y with edge displacements ``GY = G Y``: rotated targets
+    (E nb, 3) for the right-hand side, and the energy of Y with those (optimal) rotations."""
+    rotated, e = local_step(GY.reshape(data.weights.shape + (3,)), data.rest_edges, targets,
+                            data.weights, quaternions)
+    e += float(np.sum(Y * (data.Q_energy @ Y))) + soft.linear_energy(Y)
     return rotated.reshape(-1, 3), e
 
 
@@ -399,37 +435,104 @@ class AndersonHistory:
     """Anderson acceleration (type II) of a fixed-point map ``Y -> g(Y)`` (Peng et al. 2018):
     the last ``depth`` differences of the residuals ``f = g(Y) - Y`` and of the images ``g``.
 
-    :meth:`extrapolate` returns the accelerated point, or None while there is no history (or
-    the least-squares problem is singular); the caller decides whether to take it.
+    The accelerated point is a combination of the recorded images, so any linear image of them
+    (the edges ``G g``, recorded beside each ``g``) follows by the same combination: the
+    accelerated point's edges cost no product with G.
+
+    :meth:`extrapolate` returns the accelerated point and its linear image, or None while there
+    is no history (or the least-squares problem is singular); the caller decides whether to take
+    it. The differences live in ring buffers: nothing is allocated per step but the result.
     """
 
     def __init__(self, depth=5):
         self.depth = int(depth)
-        self.dF, self.dG = [], []
-        self.f_prev = self.g_prev = None
+        self.count = 0  # differences recorded so far
+        self.dF = self.dG = self.dL = None
+        self.f_prev = self.g_prev = self.l_prev = None
 
-    def extrapolate(self, g, f):
-        """Record the image ``g`` (k,) and residual ``f`` (k,) of this step; the accelerated
-        point (k,) or None."""
-        if self.f_prev is not None and self.depth:
-            self.dF.append(f - self.f_prev)
-            self.dG.append(g - self.g_prev)
-            if len(self.dF) > self.depth:
-                self.dF.pop(0)
-                self.dG.pop(0)
-        self.f_prev, self.g_prev = f, g
-        if not self.dF:
+    def extrapolate(self, g, f, image):
+        """Record the image ``g`` (k,), residual ``f`` (k,) and linear image ``image`` (m,) of
+        ``g`` of this step; returns ``(point (k,), its image (m,))`` or None."""
+        if not self.depth:
             return None
-        F_ = np.array(self.dF)  # (k, 3K)
-        gram = F_ @ F_.T
-        gram.flat[::gram.shape[0] + 1] += 1e-12 * (gram.trace() + 1e-300)
-        try:
-            theta = np.linalg.solve(gram, F_ @ f)
-        except np.linalg.LinAlgError:
+        if self.f_prev is not None:
+            if self.dF is None:
+                self.dF = np.empty((self.depth, f.size))
+                self.dG = np.empty((self.depth, g.size))
+                self.dL = np.empty((self.depth, image.size))
+            row = self.count % self.depth
+            np.subtract(f, self.f_prev, out=self.dF[row])
+            np.subtract(g, self.g_prev, out=self.dG[row])
+            np.subtract(image, self.l_prev, out=self.dL[row])
+            self.count += 1
+        self.f_prev, self.g_prev, self.l_prev = f, g, image
+        n = min(self.count, self.depth)
+        if not n:
             return None
-        if not np.isfinite(theta).all():
+        point, point_image = np.empty_like(g), np.empty_like(image)
+        if not _anderson_combine(self.dF, self.dG, self.dL, n, f, g, image, point, point_image):
             return None
-        return g - theta @ np.array(self.dG)
+        return point, point_image
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _anderson_combine(dF, dG, dL, n, f, g, image, point, point_image):
+    """Anderson's least squares ``min |f - dF[:n]^T theta|`` (normal equations, Cholesky, a
+    1e-12 relative ridge), then ``point = g - dG[:n]^T theta`` and ``point_image = image -
+    dL[:n]^T theta``. Returns False where the Gram matrix is singular. Compiled: the numpy
+    version cost about as much as a product with G, mostly in call overhead on 5 x 5 arrays."""
+    k = dF.shape[1]
+    gram = np.empty((n, n))
+    rhs = np.empty(n)
+    trace = 0.0
+    for a in range(n):
+        s = 0.0
+        for i in range(k):
+            s += dF[a, i] * f[i]
+        rhs[a] = s
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(k):
+                s += dF[a, i] * dF[b, i]
+            gram[a, b] = s
+            gram[b, a] = s
+        trace += gram[a, a]
+    ridge = 1e-12 * (trace + 1e-300)
+    L = np.zeros((n, n))
+    for a in range(n):
+        for b in range(a + 1):
+            s = gram[a, b] + (ridge if a == b else 0.0)
+            for c in range(b):
+                s -= L[a, c] * L[b, c]
+            if a == b:
+                if not s > 0.0:
+                    return False
+                L[a, a] = np.sqrt(s)
+            else:
+                L[a, b] = s / L[b, b]
+    y = np.empty(n)
+    for a in range(n):
+        s = rhs[a]
+        for c in range(a):
+            s -= L[a, c] * y[c]
+        y[a] = s / L[a, a]
+    theta = np.empty(n)
+    for a in range(n - 1, -1, -1):
+        s = y[a]
+        for c in range(a + 1, n):
+            s -= L[c, a] * theta[c]
+        theta[a] = s / L[a, a]
+        if not np.isfinite(theta[a]):
+            return False
+    point[:] = g
+    point_image[:] = image
+    for a in range(n):
+        t = theta[a]
+        for i in range(point.shape[0]):
+            point[i] -= t * dG[a, i]
+        for i in range(point_image.shape[0]):
+            point_image[i] -= t * dL[a, i]
+    return True
 
 
 def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None,
@@ -486,23 +589,24 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
         Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3) + rhs0, Q)
-    rotated, e = _local(data, targets, soft, Y, quaternions)
+    rotated, e = _local(data, targets, soft, Y, _edge_products(data, Y), quaternions)
     history = AndersonHistory(anderson)
     for _ in range(int(iterations)):
-        g = _global_step(data, data.GtW @ rotated + rhs0, Q).reshape(-1)
-        Y_acc = history.extrapolate(g, g - Y.reshape(-1))
+        g = _global_step(data, _rhs(data, rotated, rhs0), Q)
+        Gg = _edge_products(data, g)
+        accelerated = history.extrapolate(g.reshape(-1), (g - Y).reshape(-1), Gg.reshape(-1))
         accepted = False
-        if Y_acc is not None:
-            Y_acc = Y_acc.reshape(Y.shape)
+        if accelerated is not None:
+            Y_acc, GY_acc = accelerated[0].reshape(Y.shape), accelerated[1].reshape(Gg.shape)
             q_try = quaternions.copy()
-            rotated_acc, e_acc = _local(data, targets, soft, Y_acc, q_try)
+            rotated_acc, e_acc = _local(data, targets, soft, Y_acc, GY_acc, q_try)
             if e_acc < e:  # the safeguard: an accelerated step must lower the energy
                 Y, rotated, e = Y_acc, rotated_acc, e_acc
                 quaternions[:] = q_try
                 accepted = True
         if not accepted:
-            Y = g.reshape(Y.shape)
-            rotated, e = _local(data, targets, soft, Y, quaternions)
+            Y = g
+            rotated, e = _local(data, targets, soft, Y, Gg, quaternions)
         if energies is not None:
             energies.append(e)
     Y[:3, :3] += np.eye(3)

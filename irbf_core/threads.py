@@ -7,12 +7,16 @@ neighbour (another program, or the editor's own background precomputation) holds
 everything a frame does (a new handle set's factorisation, the iterations, the display) runs
 inside :func:`single_threaded`: BLAS limited to the calling thread (threadpoolctl) and numba's
 parallel kernels to one thread, which also keeps the two thread pools from fighting.
+Setting the limits costs about half a millisecond, so a frame sets them once: nested
+:func:`single_threaded` blocks cost nothing.
 """
 from __future__ import annotations
 
 import contextlib
+import threading
 
 _controller = None
+_state = threading.local()
 
 
 def _blas():
@@ -32,9 +36,17 @@ def single_threaded():
     """Run the enclosed per-frame work on the calling thread only (BLAS and numba)."""
     import numba
 
+    if getattr(_state, "depth", 0):  # inside another block: the limits are already set
+        _state.depth += 1
+        try:
+            yield
+        finally:
+            _state.depth -= 1
+        return
     controller = _blas()
     previous = numba.get_num_threads()
     numba.set_num_threads(1)
+    _state.depth = 1
     try:
         if controller:
             with controller.limit(limits=1, user_api="blas"):
@@ -42,4 +54,5 @@ def single_threaded():
         else:
             yield
     finally:
+        _state.depth = 0
         numba.set_num_threads(previous)

@@ -22,6 +22,7 @@ from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IR
                        mirror_region, nudge, part_at, reflect_transform, save_pose_json,
                        shrink_region, transform_fields, transform_from_fields, write_glb,
                        write_sequence)
+from irbf_core.threads import single_threaded
 
 from . import poses, saving, session, timeline
 from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
@@ -1115,14 +1116,15 @@ class EditorModel:
             return False
         self._settle -= 1
         t = time.perf_counter()
-        if self._handles_changed:
-            d.set_handles(self._solver_handles())
-            self._handles_changed = False
-        else:
-            d.set_handle_transforms([h.effective_transform() for h in self.doc.handles])
-        d.solve(self.iterations_per_frame)
-        t1 = time.perf_counter()
-        self.posed = d.display_vertices()
+        with single_threaded():  # the frame's thread limits, set once for solve and display
+            if self._handles_changed:
+                d.set_handles(self._solver_handles())
+                self._handles_changed = False
+            else:
+                d.set_handle_transforms([h.effective_transform() for h in self.doc.handles])
+            d.solve(self.iterations_per_frame)
+            t1 = time.perf_counter()
+            self.posed = d.display_vertices()
         self._pose_attached(d)
         self.pose_version += 1
         t2 = time.perf_counter()
