@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .display import QuantizedRows, quantize_rows
 from .errors import IRBFError
 
 AFFINE_ROWS = 4
@@ -175,8 +176,9 @@ class Basis:
     rest_edges : (nb, 3, 3) float64 array
         The diameters at rest, ``2 r_b u_i``.
     display_T : (4 + r, n) float32 array or None
-        Rows ``[x, y, z, 1, (phi W)^T]`` of every vertex, transposed: one (3, K) x (K, n)
-        product per frame gives every vertex. None on a proxy.
+        Rows ``[x, y, z, 1, (phi W)^T]`` of every vertex, transposed. None on a proxy.
+    display_codes : QuantizedRows or None
+        The same rows in 16 bits (:mod:`irbf_core.display`), which every frame's display reads.
     proxy_T : (r, 4 n_p) float32 array or None
         Rows and Jacobian rows of the proxies (:func:`irbf_core.proxy.proxy_rows`), transposed.
     """
@@ -188,6 +190,7 @@ class Basis:
     bending_rows: np.ndarray
     rest_edges: np.ndarray
     display_T: np.ndarray = None
+    display_codes: QuantizedRows = None
     proxy_T: np.ndarray = None
 
     @property
@@ -261,12 +264,11 @@ def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536):
         basis.proxy_T = np.ascontiguousarray(
             proxy_rows(lambda P: exact_rows(pre, basis, P), points, rows).T.astype(np.float32))
         return basis
-    # float32 halves the per-frame memory traffic (measured 1.6 ms for the armadillo's
-    # display against 3.2 ms for a row-major product plus a separate affine part).
     display_T = np.empty((AFFINE_ROWS + W.shape[1], n), dtype=np.float32)
     display_T[:3] = points.T
     display_T[3] = 1.0
     for c in chunks:
         display_T[AFFINE_ROWS:, c] = (phi_points(c) @ W).T
     basis.display_T = display_T
+    basis.display_codes = quantize_rows(display_T, AFFINE_ROWS)
     return basis

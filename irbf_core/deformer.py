@@ -27,6 +27,7 @@ from .errors import IRBFError
 from .handles import check_handles
 from .mesh_io import validate_mesh
 from .params import STAGES, IRBFParams, invalidated_stage
+from .display import quantize_rows, quantized_positions
 from .precompute import CHUNK, precompute_cached
 from .precompute import STAGES as PRECOMPUTE_STAGES
 from .progress import Progress
@@ -382,13 +383,13 @@ class Deformer:
         return self.evaluate(self.V)  # exact, not the proxy transfer of the display
 
     def display_vertices(self):
-        """Posed mesh vertices (n, 3) float32 for drawing: the per-frame path, one float32
-        product with the frame change folded into the coefficients (relative error about 1e-7
-        of the shape's size)."""
+        """Posed mesh vertices (n, 3) float32 for drawing: the per-frame path, one pass over the
+        16-bit rows (:mod:`irbf_core.display`) with the frame change folded into the
+        coefficients (error about 5e-5 of the shape's size)."""
         X = self.frame.coefficients_to_user(self.X)
         if self.proxy is None:
             with single_threaded():
-                return (X.T.astype(np.float32) @ self.basis.display_T).T
+                return quantized_positions(self.basis.display_codes, X)
         if self._Vn32 is None:
             self._Vn32 = self.Vn.astype(np.float32)
         # The frame change is in X; the proxies' offsets stay in the unit frame, which is
@@ -493,4 +494,5 @@ def warm_kernels():
     proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
     display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),
                       np.zeros((2, 3)))
+    quantized_positions(quantize_rows(np.ones((6, 4), np.float32)), np.zeros((6, 3)))
     return time.perf_counter() - t

@@ -1,0 +1,86 @@
+"""The display of every vertex, every frame, from basis rows stored in 16 bits.
+
+A frame's display is one product of the coefficients with every vertex's row of the basis,
+``[x, y, z, 1, (phi W)(v)]``. It reads the whole (K, n) block of rows and does three
+multiply-adds per value read, so memory bandwidth sets its time: 24 MB a frame in float32 on the
+armadillo. The RBF rows are stored as int16 with one scale per row instead (half the bytes), the
+scale folded into the coefficients, and the affine rows stay float32, so an affine map is drawn
+exactly. The rounding error is at most half a step per row; on the armadillo bent by 60 degrees
+it is 4.5e-5 of the diagonal (``tests/test_display.py``), a twentieth of a pixel when the shape
+fills a 1000-pixel window. Saved meshes and constraint rows use the float32 rows.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+#: Largest magnitude of the int16 codes.
+CODE_MAX = 32767
+
+
+@dataclass
+class QuantizedRows:
+    """The display rows of :func:`quantize_rows`.
+
+    Attributes
+    ----------
+    affine : (4, n) float32 array
+        Rows ``x, y, z, 1`` of every vertex.
+    codes : (r, n) int16 array
+        RBF rows divided by ``scale`` and rounded.
+    scale : (r,) float64 array
+        Per row: its largest magnitude over ``CODE_MAX`` (1 for an all-zero row).
+    """
+
+    affine: np.ndarray
+    codes: np.ndarray
+    scale: np.ndarray
+
+    @property
+    def nbytes(self):
+        return self.affine.nbytes + self.codes.nbytes + self.scale.nbytes
+
+
+def quantize_rows(display_T, affine_rows=4):
+    """16-bit display rows from float rows ``display_T`` (K, n): the first ``affine_rows``
+    kept in float32, the rest coded per row. Returns :class:`QuantizedRows`."""
+    display_T = np.asarray(display_T)
+    rbf = display_T[affine_rows:]
+    peak = np.abs(rbf).max(axis=1).astype(np.float64) if rbf.shape[1] else np.zeros(rbf.shape[0])
+    scale = np.where(peak > 0, peak / CODE_MAX, 1.0)
+    codes = np.empty(rbf.shape, dtype=np.int16)
+    for k in range(rbf.shape[0]):  # row by row: no (r, n) float64 temporary
+        codes[k] = np.rint(rbf[k] / scale[k]).astype(np.int16)
+    return QuantizedRows(affine=np.ascontiguousarray(display_T[:affine_rows], dtype=np.float32),
+                         codes=codes, scale=scale)
+
+
+def quantized_positions(rows, X):
+    """Positions (n, 3) float32 of every vertex for coefficients X (K, 3) (affine rows first).
+
+    Parameters
+    ----------
+    rows : QuantizedRows
+    X : (K, 3) float array
+    """
+    X = np.asarray(X, dtype=np.float64)
+    k = rows.affine.shape[0]
+    out = X[:k].T.astype(np.float32) @ rows.affine  # (3, n)
+    _accumulate(rows.codes, (X[k:] * rows.scale[:, None]).astype(np.float32), out)
+    return out.T
+
+
+@numba.njit(cache=True)
+def _accumulate(codes, coefficients, out):
+    """``out (3, n) += coefficients^T codes``, row by row of the codes: each row is read once
+    and the inner loop runs over contiguous vertices (vectorised by the compiler)."""
+    r, n = codes.shape
+    for k in range(r):
+        c0, c1, c2 = coefficients[k, 0], coefficients[k, 1], coefficients[k, 2]
+        for v in range(n):
+            q = np.float32(codes[k, v])
+            out[0, v] += c0 * q
+            out[1, v] += c1 * q
+            out[2, v] += c2 * q

@@ -1,0 +1,70 @@
+"""The 16-bit display rows: affine maps drawn exactly, rounding bounded by half a step per row,
+and a real pose drawn within a small fraction of a pixel of the exact map."""
+import numpy as np
+
+from conftest import end_handles
+from irbf_core import Handle
+from irbf_core.display import CODE_MAX, quantize_rows, quantized_positions
+
+
+def random_rows(seed=0, r=30, n=500):
+    rng = np.random.default_rng(seed)
+    rows = np.empty((4 + r, n), dtype=np.float32)
+    rows[:3] = rng.uniform(-0.5, 0.5, size=(3, n))
+    rows[3] = 1.0
+    rows[4:] = rng.normal(scale=rng.uniform(0.01, 1.0, size=(r, 1)), size=(r, n))
+    rows[-1] = 0.0  # a row that is zero everywhere codes to zeros, not NaN
+    return rows
+
+
+def test_codes_round_each_row_to_half_a_step():
+    rows = random_rows()
+    q = quantize_rows(rows)
+    assert q.codes.dtype == np.int16 and np.abs(q.codes).max() <= CODE_MAX
+    decoded = q.codes * q.scale[:, None]
+    err = np.abs(decoded - rows[4:].astype(np.float64))
+    assert np.all(err <= 0.5 * q.scale[:, None] * (1 + 1e-6) + 1e-12)
+    assert np.all(q.codes[-1] == 0) and np.isfinite(q.scale).all()
+    assert q.nbytes < 0.6 * rows.nbytes  # the point of it: about half the bytes a frame reads
+
+
+def test_an_affine_map_is_drawn_exactly():
+    rows = random_rows(1)
+    X = np.zeros((rows.shape[0], 3))
+    A = np.array([[0.8, -0.6, 0.0], [0.6, 0.8, 0.0], [0.0, 0.0, 1.3]])
+    X[:3], X[3] = A.T, [0.1, -0.2, 0.3]
+    shown = quantized_positions(quantize_rows(rows), X)
+    expected = rows[:3].T.astype(np.float64) @ A.T + X[3]
+    assert shown.dtype == np.float32 and shown.shape == (rows.shape[1], 3)
+    assert np.abs(shown - expected).max() < 1e-6
+
+
+def test_the_rbf_part_matches_the_float_product_within_the_rounding_bound():
+    rows = random_rows(2)
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(rows.shape[0], 3))
+    q = quantize_rows(rows)
+    shown = quantized_positions(q, X)
+    exact = (rows.T.astype(np.float64) @ X)
+    bound = 0.5 * (np.abs(X[4:]) * q.scale[:, None]).sum(axis=0) + 1e-5 * np.abs(exact).max()
+    assert np.all(np.abs(shown - exact) <= bound)
+
+
+def test_a_bent_shape_is_drawn_within_a_tenth_of_a_pixel(capsule_deformer, capsule_mesh):
+    V, F = capsule_mesh
+    d = capsule_deformer
+    d.reset_pose()
+    bottom, top = end_handles(V)
+    c = V[bottom].mean(axis=0)
+    angle = np.pi / 3
+    R = np.array([[np.cos(angle), 0, np.sin(angle)], [0, 1, 0], [-np.sin(angle), 0, np.cos(angle)]])
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, c - R @ c
+    d.set_handles([Handle(bottom), Handle(top, T)])
+    d.solve(60)
+    diag = np.linalg.norm(np.ptp(V, axis=0))
+    moved = np.linalg.norm(d.vertices() - V, axis=1).max()
+    assert moved > 0.2 * diag  # a real bend, not the rest pose
+    # 1e-4 of the diagonal: a tenth of a pixel when the shape fills a 1000-pixel window.
+    assert np.abs(d.display_vertices() - d.vertices()).max() < 1e-4 * diag
+    d.reset_pose()
