@@ -340,21 +340,37 @@ def cover_samples(samples, candidates, radius_factor=0.9, coverage=0.5, max_over
     usable = cand_r >= max(min_radius, 1e-12)
     cand_ids = np.flatnonzero(usable)
     cand_tree = cKDTree(cand_c[usable]) if cand_ids.size else None
-    chosen_c = [] if start is None else list(start.centers)
-    chosen_r = [] if start is None else list(start.radii)
+    chosen = _GrowingSpheres(start)
     gap = np.full(P.shape[0], np.inf)       # to the nearest chosen sphere
     grown = np.full(P.shape[0], np.inf)     # to the nearest chosen sphere grown by `reach`
-    for c, r in zip(chosen_c, chosen_r):
-        d = np.linalg.norm(P - c, axis=1)
-        np.minimum(gap, d - r, out=gap)
-        np.minimum(grown, d - (1.0 + reach) * r, out=grown)
+    # A sphere changes what the rule says only for samples it could cover: within its radius
+    # plus the largest need, or within its grown radius. Only those are updated.
+    sample_tree = cKDTree(P)
+    need_max = float(need.max()) if need.size else 0.0
+
+    def add(c, r):
+        near = sample_tree.query_ball_point(c, max(r + need_max, (1.0 + reach) * r))
+        if len(near):
+            near = np.asarray(near)
+            d = np.linalg.norm(P[near] - c, axis=1)
+            gap[near] = np.minimum(gap[near], d - r)
+            grown[near] = np.minimum(grown[near], d - (1.0 + reach) * r)
+
+    for c, r in zip(chosen.centers, chosen.radii):
+        add(c, r)
     hopeless = np.zeros(P.shape[0], dtype=bool)
+    # Thickest first; a sample once covered (or hopeless) stays so, so one pass down this order
+    # finds each next open sample (ties in index order, as an argmax would take them).
+    order = np.argsort(-samples.thickness, kind="stable")
+    pos = 0
     k = min(k, cand_ids.size)
-    while len(chosen_r) < max_spheres and k > 0:
-        open_ = np.flatnonzero((gap > need) & (grown > 0) & ~hopeless)
-        if open_.size == 0:
+    while len(chosen) < max_spheres and k > 0:
+        while pos < order.size and not (gap[order[pos]] > need[order[pos]]
+                                        and grown[order[pos]] > 0 and not hopeless[order[pos]]):
+            pos += 1
+        if pos == order.size:
             break
-        i = open_[np.argmax(samples.thickness[open_])]
+        i = order[pos]
         _, near = cand_tree.query(P[i], k=k)
         near = cand_ids[np.atleast_1d(near)]
         covers = np.linalg.norm(P[i] - cand_c[near], axis=1) - cand_r[near] <= need[i]
@@ -363,22 +379,48 @@ def cover_samples(samples, candidates, radius_factor=0.9, coverage=0.5, max_over
             hopeless[i] = True
             continue
         near = near[np.argsort(-cand_r[near], kind="stable")]
-        if chosen_r:
-            C_sel, R_sel = np.asarray(chosen_c), np.asarray(chosen_r)
-            worst = sphere_overlap(cand_c[near][:, None], cand_r[near][:, None], C_sel[None],
-                                   R_sel[None]).max(axis=1)
+        if len(chosen):
+            worst = sphere_overlap(cand_c[near][:, None], cand_r[near][:, None],
+                                   chosen.centers[None], chosen.radii[None]).max(axis=1)
             fits = np.flatnonzero(worst <= max_overlap)
             j = near[fits[0]] if fits.size else near[int(np.argmin(worst))]
         else:
             j = near[0]
-        chosen_c.append(cand_c[j])
-        chosen_r.append(cand_r[j])
-        d = np.linalg.norm(P - cand_c[j], axis=1)
-        np.minimum(gap, d - cand_r[j], out=gap)
-        np.minimum(grown, d - (1.0 + reach) * cand_r[j], out=grown)
-    spheres = Spheres(np.asarray(chosen_c, dtype=np.float64).reshape(-1, 3),
-                      np.asarray(chosen_r, dtype=np.float64))
+        chosen.append(cand_c[j], cand_r[j])
+        add(cand_c[j], cand_r[j])
+    spheres = Spheres(chosen.centers.copy(), chosen.radii.copy())
     return spheres, (gap <= need) | (grown <= 0)
+
+
+class _GrowingSpheres:
+    """Chosen spheres in arrays that grow by doubling: the greedy loops read all of them at
+    every step, and a list of rows converted each time made the loop quadratic in Python."""
+
+    def __init__(self, start=None):
+        c = np.zeros((0, 3)) if start is None else np.asarray(start.centers, dtype=np.float64)
+        r = np.zeros(0) if start is None else np.asarray(start.radii, dtype=np.float64)
+        self._c = np.empty((max(64, 2 * len(r)), 3))
+        self._r = np.empty(self._c.shape[0])
+        self.n = len(r)
+        self._c[:self.n], self._r[:self.n] = c, r
+
+    def __len__(self):
+        return self.n
+
+    @property
+    def centers(self):
+        return self._c[:self.n]
+
+    @property
+    def radii(self):
+        return self._r[:self.n]
+
+    def append(self, c, r):
+        if self.n == self._r.size:
+            self._c = np.concatenate([self._c, np.empty_like(self._c)])
+            self._r = np.concatenate([self._r, np.empty_like(self._r)])
+        self._c[self.n], self._r[self.n] = c, r
+        self.n += 1
 
 
 def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.5,

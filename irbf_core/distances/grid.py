@@ -495,6 +495,10 @@ def route_through_spheres(values, centers, domain, spheres, V, F):
     vb, vi, vlen = vb[order], vi[order], vlen[order]
     starts = np.searchsorted(vb, np.arange(nb))
     has_voxel = np.diff(np.append(starts, vb.size)) > 0
+    # The contacts grouped by voxel too, for the per-voxel minimum of the paths back
+    # (np.minimum.reduceat over sorted groups; np.minimum.at was half of this function's time).
+    by_voxel = np.argsort(vi, kind="stable")
+    voxels, voxel_starts = np.unique(vi[by_voxel], return_index=True)
     for j in range(m):
         entry = np.full(nb, np.inf)
         if vb.size:
@@ -513,8 +517,9 @@ def route_through_spheres(values, centers, domain, spheres, V, F):
         graph = sp.csr_matrix((weights[keep] + 1e-30, (rows[keep], cols[keep])), shape=(nb + 1, nb + 1))
         D[j] = dijkstra(graph, directed=True, indices=nb)[:nb]
         if vb.size:  # voxels cut off from the front take the path through the spheres
-            reach = D[j, vb].astype(np.float64) + vlen
-            np.minimum.at(values[j], vi, reach)
+            reach = D[j, vb[by_voxel]].astype(np.float64) + vlen[by_voxel]
+            best = np.minimum.reduceat(reach, voxel_starts)
+            values[j, voxels] = np.minimum(values[j, voxels], best)
     return SphereRoutes(C, medial, D)
 
 
