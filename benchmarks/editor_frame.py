@@ -54,8 +54,7 @@ def arap_iteration(V, F, handles, repeat=5):
 
 
 def main():
-    from irbf_core import Deformer, Handle, IRBFParams, load_mesh, warm_kernels
-    from irbf_core.threads import single_threaded
+    from irbf_core import Deformer, Handle, IRBFParams, load_mesh, single_threaded, warm_kernels
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mesh", default="armadillo.obj")

@@ -21,8 +21,7 @@ from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IR
                        frame_path, geodesic_disc, grow_region, is_sequence_pattern, mirror_map, mirror_plane,
                        mirror_region, nudge, part_at, reflect_transform, save_pose_json,
                        shrink_region, transform_fields, transform_from_fields, write_glb,
-                       write_sequence)
-from irbf_core.threads import single_threaded
+                       single_threaded, write_sequence)
 
 from . import poses, saving, session, timeline
 from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
