@@ -462,7 +462,8 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
     if grid.is_shell:
         return _shell_spheres(grid, V, F, radius_factor, max_overlap, min_radius, max_spheres,
                               coverage, samples, seed, floor)
-    medial = medial_samples(*_medial_surface(V, F), samples, seed)
+    surface = _medial_surface(V, F)
+    medial = medial_samples(*surface, samples, seed)
     start = None
     if method == "skeleton":
         ijk = _skeleton_voxels(grid)
@@ -472,10 +473,11 @@ def fill_spheres(grid, V, F, method="packing", radius_factor=0.9, max_overlap=0.
         start = Spheres(P[keep], R[keep])
     spheres, _ = cover_samples(medial, (medial.centers, medial.radii), radius_factor, coverage,
                                max_overlap, min_radius, max_spheres, start=start)
-    if len(spheres) < floor:  # the voxels' distances only when they are needed
+    if len(spheres) < floor:  # the voxels' distances only when they are needed, on the
+        # medial surface: from deep inside a round part every query visits most triangles
         P = grid.voxel_centers(grid.inside_indices())
-        spheres = top_up_spheres(spheres, P, radius_factor * unsigned_distance(V, F, P), floor,
-                                 max_overlap, min_radius)
+        spheres = top_up_spheres(spheres, P, radius_factor * unsigned_distance(*surface, P),
+                                 floor, max_overlap, min_radius)
     if len(spheres) == 0:
         spheres = _deepest_voxel(grid, V, F, radius_factor)
     # The rule, exactly: radius = radius_factor x the centre's distance to the surface.

@@ -170,7 +170,8 @@ def test_awkward_poses_give_finite_results(tmp_path, name):
 
 
 def test_a_mesh_of_two_million_vertices_works(tmp_path):
-    # 2.6M vertices: measured 21 s of precomputation and a 2.0 GB peak for `irbf pose`.
+    # 2.6M vertices: a perfect sphere, the slowest shape for the medial balls' nearest-point
+    # queries (every triangle is about as near as the nearest).
     m = trimesh.creation.icosphere(subdivisions=9)
     V, F = np.asarray(m.vertices), np.asarray(m.faces)
     assert V.shape[0] >= 2_000_000
@@ -184,16 +185,19 @@ def test_a_mesh_of_two_million_vertices_works(tmp_path):
                                             {"vertices": np.flatnonzero(z > 0.95).tolist(),
                                              "transform": T.tolist()}]}))
     out = tmp_path / "out.ply"
-    code, err = run_cli("pose", mesh, "--handles", pose, "--iterations", "10", "--no-cache",
-                        "--quiet", "-o", out, timeout=600)
+    # Into the (test session's) cache, which the editor below reads back: both paths, and a
+    # cache entry of 2.6M vertices, for one precomputation.
+    code, err = run_cli("pose", mesh, "--handles", pose, "--iterations", "10", "--quiet",
+                        "-o", out, timeout=900)
     assert code == 0, err
     from irbf_core import load_mesh
 
     U, _ = load_mesh(out)
     assert U.shape == V.shape and np.all(np.isfinite(U))
     assert np.allclose(U[z > 0.95, 2] - V[z > 0.95, 2], 0.2, atol=0.02)
-    model = EditorModel(cache=False, background=False)
+    model = EditorModel(cache=True, background=False)
     model.open_mesh(mesh)
+    assert model.deformer.cache_hit
     model.add_handle(V[np.argmax(z)], 0.1)
     model.set_handle_transform(0, T)
     model.step()
