@@ -209,15 +209,22 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
+    # Middle first: a segment across a concavity is most often outside there. Each sample is
+    # evaluated only for the segments that passed every test before it (the winding numbers
+    # were nine tenths of the time).
+    ts = ts[np.argsort(np.abs(ts - 0.5), kind="stable")]
     out = np.zeros(A.shape[0], dtype=bool)
     eps = 1e-6
     for s in range(0, A.shape[0], chunk):
         a, b = A[s:s + chunk], B[s:s + chunk]
         d = b - a
-        clear = segments_clear(V, F, a + eps * d, b - eps * d)
-        Q = (a[:, None] + ts[None, :, None] * d[:, None]).reshape(-1, 3)
-        w = igl.fast_winding_number(V, F, Q).reshape(-1, samples)
-        out[s:s + chunk] = clear & np.all(np.abs(w) > inside_threshold, axis=1)
+        alive = np.flatnonzero(segments_clear(V, F, a + eps * d, b - eps * d))
+        for t in ts:
+            if alive.size == 0:
+                break
+            w = igl.fast_winding_number(V, F, a[alive] + t * d[alive])
+            alive = alive[np.abs(w) > inside_threshold]
+        out[s + alive] = True
     return out
 
 
