@@ -43,7 +43,7 @@ class SolverData:
     GtW : (K, E nb) float64 array
         ``G^T diag(w)``, the right-hand side operator.
     G32, GtW32 : float32 arrays
-        ``G`` and ``GtW`` for the iterations' two products (see :func:`_edge_products`).
+        ``G`` and ``GtW`` for the steps of the iterations' two products (:class:`_RunningProduct`).
     B : (nc, K) float64 array
         Basis rows of the constrained points.
     mode : {"soft", "hard"}
@@ -407,19 +407,29 @@ def _free_energy(data, Y):
     return float(np.sum(Y * (data.Q_free @ Y)))
 
 
-def _edge_products(data, Y):
-    """``G Y`` (E nb, 3) for a displacement Y (K, 3), in float32.
+class _RunningProduct:
+    """``M @ x`` for a sequence of x, each from the last by a small step: exact in float64 for
+    the first, then the last product plus the float32 product of the step.
 
-    It and :func:`_rhs` are the iteration's two passes over a matrix of E nb x K; in float64
-    (2.6 MB each on the armadillo) they did not stay in a core's cache, and float32 halved the
-    iteration's time. The rounding (1e-7 of the displacement) is far below a pixel, and hard
-    constraints stay exact: they are met by the float64 KKT solve."""
-    return (data.G32 @ Y.astype(np.float32)).astype(np.float64)
+    The iterations' two products with a matrix of E nb x K (G and G^T W: 2.6 MB each on the
+    armadillo, in float64 out of a core's cache) take half the time in float32. Rounding the
+    whole product to float32 left the iterations 3.8e-3 of the diagonal from the solution
+    after 40 of them, against 1.1e-4 in float64: Anderson's extrapolation fits the residuals,
+    which shrink far below 1e-7 of the displacement. Rounding only the step keeps the error
+    at 1e-7 of the step, which shrinks with it: the same convergence as float64.
+    """
 
+    def __init__(self, M, M32):
+        self.M, self.M32 = M, M32
+        self.x = self.value = None
 
-def _rhs(data, rotated, rhs0):
-    """Right-hand side ``G^T W rotated + rhs0`` of the global step, the product in float32."""
-    return (data.GtW32 @ rotated.astype(np.float32)).astype(np.float64) + rhs0
+    def __call__(self, x):
+        if self.x is None:
+            self.value = self.M @ x
+        else:
+            self.value = self.value + self.M32 @ (x - self.x).astype(np.float32)
+        self.x = x
+        return self.value
 
 
 def _local(data, targets, soft, Y, GY, quaternions):
@@ -589,11 +599,13 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
         Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3) + rhs0, Q)
-    rotated, e = _local(data, targets, soft, Y, _edge_products(data, Y), quaternions)
+    edges = _RunningProduct(data.G, data.G32)     # G Y of the iterates
+    rhs = _RunningProduct(data.GtW, data.GtW32)   # G^T W of the rotated targets
+    rotated, e = _local(data, targets, soft, Y, edges(Y), quaternions)
     history = AndersonHistory(anderson)
     for _ in range(int(iterations)):
-        g = _global_step(data, _rhs(data, rotated, rhs0), Q)
-        Gg = _edge_products(data, g)
+        g = _global_step(data, rhs(rotated) + rhs0, Q)
+        Gg = edges(g)
         accelerated = history.extrapolate(g.reshape(-1), (g - Y).reshape(-1), Gg.reshape(-1))
         accepted = False
         if accelerated is not None:
