@@ -104,7 +104,7 @@ class Deformer:
         first = STAGES.index(stage)
         if first <= STAGES.index("basis"):
             self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol)
-            self._group_grams = {}  # B_g^T B_g per handle's vertex set, rows of this basis
+            self._last_rows = None  # constrained ids, their rows and B^T B (this basis)
         if first <= STAGES.index("weights"):
             self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
             self._bending_weights = bending.reshape(-1)
@@ -122,27 +122,37 @@ class Deformer:
                     self._system = rigidity_system(self.basis.G, self.weights, p.lam,
                                                    self.basis.bending_rows, self._bending_weights)
                 ids = self._constrained if self._constrained is not None else np.zeros(0, np.int64)
-                B = np.hstack([self.Vn[ids], np.ones((ids.size, 1)), self.vertex_rbf_rows(ids)])
+                B, BtB = self._constraint_rows(ids)
                 self._solver = solver_precompute(None, None, B, p.lam, p.constraint_weight,
-                                                 p.constraint_mode, system=self._system,
-                                                 BtB=self._constraint_gram(ids, B))
+                                                 p.constraint_mode, system=self._system, BtB=BtB)
                 self._moments = group_moments(self._solver, self._groups)
             self.timings["factor"] = time.perf_counter() - t
         return self._solver
 
-    def _constraint_gram(self, ids, B):
-        """``B^T B`` as a sum over the handles, each handle's part kept while its vertices stay
-        the same: adding, moving or removing one handle recomputes only what changed."""
-        grams, total = {}, np.zeros((B.shape[1], B.shape[1]))
-        for rows in self._groups:
-            key = ids[rows].tobytes()
-            part = self._group_grams.get(key)
-            if part is None:
-                part = B[rows].T @ B[rows]
-            grams[key] = part
-            total += part
-        self._group_grams = grams
-        return total
+    def _constraint_rows(self, ids):
+        """Rows ``B`` (nc, K) of the constrained vertices ``ids`` (sorted) and ``B^T B``, from
+        the last handle set's where the two overlap: adding, growing or removing a handle costs
+        the rows that changed, not a gather and a product over every constrained vertex (half
+        of a new handle set's time on the armadillo)."""
+        def rows(v):
+            return np.hstack([self.Vn[v], np.ones((v.size, 1)), self.vertex_rbf_rows(v)])
+
+        last = self._last_rows
+        if last is not None:
+            old_ids, old_B, old_BtB = last
+            kept = np.isin(ids, old_ids, assume_unique=True)
+            gone = ~np.isin(old_ids, ids, assume_unique=True)
+        if last is None or (ids.size - kept.sum()) + gone.sum() > ids.size // 2:
+            B = rows(ids)
+            BtB = B.T @ B
+        else:
+            B = np.empty((ids.size, self.rank + AFFINE_ROWS))
+            B[kept] = old_B[np.searchsorted(old_ids, ids[kept])]
+            new = rows(ids[~kept])
+            B[~kept] = new
+            BtB = old_BtB + new.T @ new - old_B[gone].T @ old_B[gone]
+        self._last_rows = (ids, B, BtB)
+        return B, BtB
 
     # ----------------------------------------------------------------- the precomputation
     @property

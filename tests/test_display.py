@@ -52,7 +52,8 @@ def test_the_rbf_part_matches_the_float_product_within_the_rounding_bound():
 
 def test_a_bent_shape_is_drawn_within_a_tenth_of_a_pixel(capsule_deformer, capsule_mesh):
     V, F = capsule_mesh
-    d = capsule_deformer
+    d = capsule_deformer  # shared: other tests leave their settings on it
+    d.set_params(constraint_mode="auto")
     d.reset_pose()
     bottom, top = end_handles(V)
     c = V[bottom].mean(axis=0)
