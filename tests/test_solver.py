@@ -206,3 +206,28 @@ def test_energy_never_rises_after_a_warm_started_jump(capsule_deformer, capsule_
     d.solve(40, energies=energies)
     e = np.array(energies)
     assert np.all(np.diff(e) <= 1e-7 * e[0]), f"energy rose by {np.diff(e).max() / e[0]:.2e} of E"
+
+
+def test_float32_steps_converge_as_float64(capsule_deformer, capsule_mesh):
+    # The iterations' products are float32 in their steps only. Rounding whole products left
+    # the armadillo 3.8e-3 of the diagonal from the solution after 40 iterations against 1.1e-4
+    # in float64 (Anderson fits residuals below float32's rounding). Here: 7e-7, and 1.6e-5 with
+    # whole products in float32.
+    from dataclasses import replace
+
+    from irbf_core.solver import solver_solve
+
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+    d.set_handles([Handle(bottom), Handle(top, transform(rotation([1, 0, 0], 1.0), t=(0, -0.7, -0.3)))])
+    data = d._solver_data()
+    exact = replace(data, G32=data.G, GtW32=data.GtW)  # the same solver, every product float64
+    args = (d._edge_targets, d._constraint_targets(), d.X)
+    ours = solver_solve(data, *args, iterations=40, seed_rotations=True,
+                        quaternions=d._seed_quaternions())
+    reference = solver_solve(exact, *args, iterations=40, seed_rotations=True,
+                             quaternions=d._seed_quaternions())
+    basis = d.basis.display_T.T.astype(np.float64)
+    gap = np.abs(basis @ (ours - reference)).max() / np.linalg.norm(np.ptp(V, axis=0))
+    assert gap < 3e-6, f"float32 steps {gap:.1e} of the diagonal from float64 after 40 iterations"
