@@ -23,11 +23,11 @@ from dataclasses import replace
 import numpy as np
 
 from .basis import AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients
+from .display import quantize_rows, quantized_positions
 from .errors import IRBFError
 from .handles import check_handles
 from .mesh_io import validate_mesh
 from .params import STAGES, IRBFParams, invalidated_stage
-from .display import quantize_rows, quantized_positions
 from .precompute import CHUNK, precompute_cached
 from .precompute import STAGES as PRECOMPUTE_STAGES
 from .progress import Progress
@@ -392,13 +392,17 @@ class Deformer:
             return self.frame.from_unit(evaluate(self.Vn, self.phi_vertices, self.X, exact=True))
         return self.evaluate(self.V)  # exact, not the proxy transfer of the display
 
-    def display_vertices(self):
+    def display_vertices(self, precise=False):
         """Posed mesh vertices (n, 3) float32 for drawing: the per-frame path, one pass over the
         16-bit rows (:mod:`irbf_core.display`) with the frame change folded into the
-        coefficients (error about 5e-5 of the shape's size)."""
+        coefficients (4.5e-5 of the diagonal on the armadillo bent by 60 degrees).
+        ``precise=True`` reads the float32 rows instead (relative error about 1e-7, twice the
+        bytes): for what measures the posed shape, such as edge stretch."""
         X = self.frame.coefficients_to_user(self.X)
         if self.proxy is None:
             with single_threaded():
+                if precise:
+                    return (X.T.astype(np.float32) @ self.basis.display_T).T
                 return quantized_positions(self.basis.display_codes, X)
         if self._Vn32 is None:
             self._Vn32 = self.Vn.astype(np.float32)

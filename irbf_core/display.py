@@ -5,9 +5,11 @@ A frame's display is one product of the coefficients with every vertex's row of 
 multiply-adds per value read, so memory bandwidth sets its time: 24 MB a frame in float32 on the
 armadillo. The RBF rows are stored as int16 with one scale per row instead (half the bytes), the
 scale folded into the coefficients, and the affine rows stay float32, so an affine map is drawn
-exactly. The rounding error is at most half a step per row; on the armadillo bent by 60 degrees
-it is 4.5e-5 of the diagonal (``tests/test_display.py``), a twentieth of a pixel when the shape
-fills a 1000-pixel window. Saved meshes and constraint rows use the float32 rows.
+exactly. The rounding is at most half a step per row, so a vertex is off by at most
+``0.5 sum_k |X_k| scale_k`` (``tests/test_display.py``); on the armadillo bent by 60 degrees the
+worst vertex was 4.5e-5 of the diagonal off (docs/changelog.md, 2026-12-17), a twentieth of a
+pixel when the shape fills a 1000-pixel window. Saved meshes, constraint rows and what measures
+the posed shape use the float32 rows.
 """
 from __future__ import annotations
 

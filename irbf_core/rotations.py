@@ -34,6 +34,15 @@ def _horn_one(C, q, R, b):
     Sxx, Sxy, Sxz = C[b, 0, 0], C[b, 1, 0], C[b, 2, 0]
     Syx, Syy, Syz = C[b, 0, 1], C[b, 1, 1], C[b, 2, 1]
     Szx, Szy, Szz = C[b, 0, 2], C[b, 1, 2], C[b, 2, 2]
+    # A positive scale leaves the rotation as it is; at unit scale the adjugate (cubic in C)
+    # can neither overflow nor underflow.
+    mag = max(abs(Sxx), abs(Sxy), abs(Sxz), abs(Syx), abs(Syy), abs(Syz), abs(Szx), abs(Szy),
+              abs(Szz))
+    if mag > 0.0 and mag < np.inf:
+        inv = 1.0 / mag
+        Sxx, Sxy, Sxz = Sxx * inv, Sxy * inv, Sxz * inv
+        Syx, Syy, Syz = Syx * inv, Syy * inv, Syz * inv
+        Szx, Szy, Szz = Szx * inv, Szy * inv, Szz * inv
     n00 = Sxx + Syy + Szz
     n01 = Syz - Szy
     n02 = Szx - Sxz
@@ -104,6 +113,9 @@ def _horn_one(C, q, R, b):
     j23 = -n02 * s4 + n12 * s2 - n23 * s0
     j33 = n02 * s3 - n12 * s1 + m22 * s0
     v0, v1, v2, v3 = q[b, 0], q[b, 1], q[b, 2], q[b, 3]
+    nv = v0 * v0 + v1 * v1 + v2 * v2 + v3 * v3
+    if not (nv > 0.0 and nv < np.inf):  # no usable previous rotation: start from the identity
+        v0, v1, v2, v3 = 1.0, 0.0, 0.0, 0.0
     x0 = j00 * v0 + j01 * v1 + j02 * v2 + j03 * v3
     x1 = j01 * v0 + j11 * v1 + j12 * v2 + j13 * v3
     x2 = j02 * v0 + j12 * v1 + j22 * v2 + j23 * v3

@@ -43,7 +43,7 @@ class SolverData:
     GtW : (K, E nb) float64 array
         ``G^T diag(w)``, the right-hand side operator.
     G32, GtW32 : float32 arrays
-        ``G`` and ``GtW`` for the steps of the iterations' two products (:class:`_RunningProduct`).
+        ``G`` and ``GtW`` for the steps of the iterations' products (:class:`_RunningProduct`).
     B : (nc, K) float64 array
         Basis rows of the constrained points.
     mode : {"soft", "hard"}
@@ -176,8 +176,8 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
         :func:`rigidity_system` of the same G, weights, lam and free term, when the caller keeps
         one (then those arguments are not read again).
     BtB : (K, K) float64 array or None
-        ``B^T B`` when the caller has it (a sum of per-handle parts kept from the last handle
-        set): for thousands of constrained points it is the bulk of a new handle set's cost.
+        ``B^T B`` when the caller has it (updated from the last handle set's): for thousands of
+        constrained points it is the bulk of a new handle set's cost.
 
     Returns
     -------
@@ -412,11 +412,11 @@ class _RunningProduct:
     the first, then the last product plus the float32 product of the step.
 
     The iterations' two products with a matrix of E nb x K (G and G^T W: 2.6 MB each on the
-    armadillo, in float64 out of a core's cache) take half the time in float32. Rounding the
-    whole product to float32 left the iterations 3.8e-3 of the diagonal from the solution
-    after 40 of them, against 1.1e-4 in float64: Anderson's extrapolation fits the residuals,
-    which shrink far below 1e-7 of the displacement. Rounding only the step keeps the error
-    at 1e-7 of the step, which shrinks with it: the same convergence as float64.
+    armadillo, out of a core's cache in float64) take half the time in float32. Whole
+    products rounded to float32 would stall Anderson's extrapolation, which fits residuals
+    far below 1e-7 of the displacement (docs/changelog.md, 2026-12-17). Rounding only the
+    steps keeps the error near 1e-7 of the path walked in one solve, which shrinks as the
+    iterations converge (``tests/test_solver.py``).
     """
 
     def __init__(self, M, M32):
@@ -427,7 +427,7 @@ class _RunningProduct:
         if self.x is None:
             self.value = self.M @ x
         else:
-            self.value = self.value + self.M32 @ (x - self.x).astype(np.float32)
+            self.value = self.value + self.M32 @ (x - self.x).astype(self.M32.dtype, copy=False)
         self.x = x
         return self.value
 
@@ -489,8 +489,8 @@ class AndersonHistory:
 def _anderson_combine(dF, dG, dL, n, f, g, image, point, point_image):
     """Anderson's least squares ``min |f - dF[:n]^T theta|`` (normal equations, Cholesky, a
     1e-12 relative ridge), then ``point = g - dG[:n]^T theta`` and ``point_image = image -
-    dL[:n]^T theta``. Returns False where the Gram matrix is singular. Compiled: the numpy
-    version cost about as much as a product with G, mostly in call overhead on 5 x 5 arrays."""
+    dL[:n]^T theta``. Returns False where the Gram matrix is singular. Compiled because on
+    5 x 5 arrays numpy's call overhead costs about as much as a product with G."""
     k = dF.shape[1]
     gram = np.empty((n, n))
     rhs = np.empty(n)

@@ -349,7 +349,8 @@ def cover_samples(samples, candidates, radius_factor=0.9, coverage=0.5, max_over
     need_max = float(need.max()) if need.size else 0.0
 
     def add(c, r):
-        near = sample_tree.query_ball_point(c, max(r + need_max, (1.0 + reach) * r))
+        # padded by 1e-9 relative: the tree's test and d - r <= need round differently
+        near = sample_tree.query_ball_point(c, max(r + need_max, (1.0 + reach) * r) * (1 + 1e-9))
         if len(near):
             near = np.asarray(near)
             d = np.linalg.norm(P[near] - c, axis=1)
@@ -393,8 +394,8 @@ def cover_samples(samples, candidates, radius_factor=0.9, coverage=0.5, max_over
 
 
 class _GrowingSpheres:
-    """Chosen spheres in arrays that grow by doubling: the greedy loops read all of them at
-    every step, and a list of rows converted each time made the loop quadratic in Python."""
+    """Chosen spheres in arrays that grow by doubling: the greedy loop reads all of them at
+    every step, which a list of rows would convert to an array every time."""
 
     def __init__(self, start=None):
         c = np.zeros((0, 3)) if start is None else np.asarray(start.centers, dtype=np.float64)

@@ -681,6 +681,15 @@ class EditorModel:
 
         self._say(", ".join(f"{k.replace('_', ' ')}: {said(v)}" for k, v in changes.items()))
 
+    def _precise_posed(self):
+        """The displayed positions without the display's 16-bit rounding, for what measures
+        the shape: edge stretch divides the rounding by edge lengths."""
+        d = self.deformer
+        if d is None or self.posed is None:
+            return self.posed
+        precise = d.display_vertices(precise=True)
+        return precise if precise.shape == self.posed.shape else self.posed
+
     def _update_distortion(self):
         if self.V is None or self.posed is None:
             self.distortion = None
@@ -688,7 +697,7 @@ class EditorModel:
         if self._stretch is None:
             edges = neighbour_edges(self.V) if self.is_cloud else None
             self._stretch = VertexStretch(self.V, self.F, edges=edges)
-        self.distortion = self._stretch(self.posed)
+        self.distortion = self._stretch(self._precise_posed())
 
 
     # ------------------------------------------------------------------ regions
@@ -1144,11 +1153,12 @@ class EditorModel:
         if d is None or not self.doc.handles or self.posed is None:
             return
         self.stats["energy"] = d.energy()
+        posed = self._precise_posed()
         worst = 0.0
         for h in self.doc.handles:
             T = h.effective_transform()
             target = self.V[h.vertices] @ T[:3, :3].T + T[:3, 3]
-            worst = max(worst, float(np.linalg.norm(self.posed[h.vertices] - target, axis=1).max()))
+            worst = max(worst, float(np.linalg.norm(posed[h.vertices] - target, axis=1).max()))
         self.stats["constraint_error"] = worst / self.diagonal()
 
     def settle(self, frames=200):

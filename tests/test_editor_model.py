@@ -219,7 +219,11 @@ def test_distortion_is_per_vertex_stretch_and_follows_a_drag(model):
     model.set_handle_transform(k, T)
     model.step()
     first = model.distortion.copy()
-    assert np.allclose(first, VertexStretch(model.V, model.F)(model.posed))
+    # measured on the float32 rows, not on the drawn 16-bit positions (whose rounding, divided
+    # by edge lengths, would speckle the colours)
+    precise = model.deformer.display_vertices(precise=True)
+    assert np.abs(precise - model.posed).max() < 1e-4 * model.diagonal()
+    assert np.allclose(first, VertexStretch(model.V, model.F)(precise))
     model.settle()
     assert model.distortion.max() > 1.2 and not np.array_equal(model.distortion, first)
 

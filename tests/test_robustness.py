@@ -185,8 +185,8 @@ def test_a_mesh_of_two_million_vertices_works(tmp_path):
                                             {"vertices": np.flatnonzero(z > 0.95).tolist(),
                                              "transform": T.tolist()}]}))
     out = tmp_path / "out.ply"
-    # Into the (test session's) cache, which the editor below reads back: both paths, and a
-    # cache entry of 2.6M vertices, for one precomputation.
+    # Into the tests' cache, which the editor below reads back: both paths, and a cache entry
+    # of 2.6M vertices, for one precomputation.
     code, err = run_cli("pose", mesh, "--handles", pose, "--iterations", "10", "--quiet",
                         "-o", out, timeout=900)
     assert code == 0, err

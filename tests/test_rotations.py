@@ -46,3 +46,15 @@ def test_local_step_rotates_targets():
     GY = deformed - rest + 0.1
     rotated, energy = local_step(GY, rest, targets, weights, q)
     assert np.isclose(energy, np.sum(weights[..., None] * (rotated - GY) ** 2))
+
+
+def test_degenerate_inputs_give_rotations():
+    rng = np.random.default_rng(5)
+    C = np.eye(3)[None] + 0.3 * rng.normal(size=(4, 3, 3))
+    expected = fit_rotations_svd(C)
+    for scale in (1e-200, 1e200):  # the adjugate is cubic in C: no overflow, no underflow
+        assert np.allclose(fit_rotations_warm(C * scale, identity_quaternions(4)), expected, atol=1e-8)
+    bad = np.array([[0.0, 0.0, 0.0, 0.0], [np.nan] * 4, [np.inf, 0, 0, 0], [1.0, 0, 0, 0]])
+    R = fit_rotations_warm(np.concatenate([np.zeros((3, 3, 3)), C[:1]]), bad)
+    assert np.isfinite(R).all() and np.isfinite(bad).all()
+    assert np.allclose(R[:3], np.eye(3)) and np.allclose(R[3], expected[0], atol=1e-8)

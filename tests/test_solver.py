@@ -209,10 +209,9 @@ def test_energy_never_rises_after_a_warm_started_jump(capsule_deformer, capsule_
 
 
 def test_float32_steps_converge_as_float64(capsule_deformer, capsule_mesh):
-    # The iterations' products are float32 in their steps only. Rounding whole products left
-    # the armadillo 3.8e-3 of the diagonal from the solution after 40 iterations against 1.1e-4
-    # in float64 (Anderson fits residuals below float32's rounding). Here: 7e-7, and 1.6e-5 with
-    # whole products in float32.
+    # The iterations' products are float32 in their steps only: whole products in float32
+    # stall Anderson's extrapolation, which fits residuals below float32's rounding (here
+    # 1.6e-5 of the diagonal apart after 40 iterations, against 7e-7 with float32 steps).
     from dataclasses import replace
 
     from irbf_core.solver import solver_solve

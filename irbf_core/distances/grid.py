@@ -495,8 +495,8 @@ def route_through_spheres(values, centers, domain, spheres, V, F):
     vb, vi, vlen = vb[order], vi[order], vlen[order]
     starts = np.searchsorted(vb, np.arange(nb))
     has_voxel = np.diff(np.append(starts, vb.size)) > 0
-    # The contacts grouped by voxel too, for the per-voxel minimum of the paths back
-    # (np.minimum.reduceat over sorted groups; np.minimum.at was half of this function's time).
+    # The contacts grouped by voxel too, for the per-voxel minimum of the paths back by
+    # np.minimum.reduceat over sorted groups (np.minimum.at is unbuffered and slow).
     by_voxel = np.argsort(vi, kind="stable")
     voxels, voxel_starts = np.unique(vi[by_voxel], return_index=True)
     for j in range(m):

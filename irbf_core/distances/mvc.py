@@ -210,8 +210,8 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     F = np.ascontiguousarray(F, dtype=np.int64)
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
     # Middle first: a segment across a concavity is most often outside there. Each sample is
-    # evaluated only for the segments that passed every test before it (the winding numbers
-    # were nine tenths of the time).
+    # evaluated only for the segments that passed every test before it: the winding numbers
+    # are most of the cost.
     ts = ts[np.argsort(np.abs(ts - 0.5), kind="stable")]
     out = np.zeros(A.shape[0], dtype=bool)
     eps = 1e-6
