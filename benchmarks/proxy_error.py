@@ -2,6 +2,9 @@
 
     python benchmarks/proxy_error.py [--meshes 173k,692k,1M] [--proxies 25000,50000,100000]
 
+A proxy size of 0 draws every vertex from its own 16-bit row (``irbf_core.display``), the
+display below ``proxy_threshold``: ``--meshes 43k --proxies 0`` measures that rounding.
+
 For every mesh and proxy size: the armadillo's lowest 3% of vertices stay put, the highest 3%
 are rotated by 37 degrees and shifted by 15% of the diagonal (a large pose), 100 iterations.
 The error is the distance between the per-frame display positions (proxy transfer, float32)
@@ -43,7 +46,7 @@ def main():
         T[:3, :3] = R
         diag = float(np.linalg.norm(np.ptp(V, axis=0)))
         for size in [int(x) for x in args.proxies.split(",")]:
-            d = Deformer(V, F, IRBFParams(proxy_threshold=1, proxy_size=size))
+            d = Deformer(V, F, IRBFParams(proxy_threshold=1 if size else 0, proxy_size=max(size, 1)))
             d.set_handles([Handle(fixed), Handle(moving, T)])
             d.solve(100)
             times = []
