@@ -25,6 +25,26 @@ def fit_rotations_svd(C):
     return R
 
 
+@numba.njit(cache=True, inline="always")
+def _minors(d0, d1, d2, d3, a01, a02, a03, a12, a13, a23):
+    """The 2x2 minors of the first two rows (s0..s5) and of the last two rows (c0..c5) of the
+    symmetric 4x4 matrix with diagonal d and off-diagonal entries a: the determinant is
+    ``s0 c5 - s1 c4 + s2 c3 + s3 c2 - s4 c1 + s5 c0``, and the adjugate is built from them."""
+    s0 = d0 * d1 - a01 * a01
+    s1 = d0 * a12 - a01 * a02
+    s2 = d0 * a13 - a01 * a03
+    s3 = a01 * a12 - d1 * a02
+    s4 = a01 * a13 - d1 * a03
+    s5 = a02 * a13 - a12 * a03
+    c5 = d2 * d3 - a23 * a23
+    c4 = a12 * d3 - a13 * a23
+    c3 = a12 * a23 - a13 * d2
+    c2 = a02 * d3 - a03 * a23
+    c1 = a02 * a23 - a03 * d2
+    c0 = a02 * a13 - a03 * a12
+    return s0, s1, s2, s3, s4, s5, c0, c1, c2, c3, c4, c5
+
+
 @numba.njit(cache=True, error_model="numpy", inline="always")
 def _horn_one(C, q, R, b):
     """Sphere b: the rotation maximising tr(M^T C_b) into R[b] and its quaternion into q[b]
@@ -58,20 +78,9 @@ def _horn_one(C, q, R, b):
     a2 = -2.0 * fro
     a1 = -8.0 * (Sxx * (Syy * Szz - Szy * Syz) - Syx * (Sxy * Szz - Szy * Sxz)
                  + Szx * (Sxy * Syz - Syy * Sxz))
-    # det N = a0 by the 2x2 minors of its first two and its last two rows
-    s0 = n00 * n11 - n01 * n01
-    s1 = n00 * n12 - n01 * n02
-    s2 = n00 * n13 - n01 * n03
-    s3 = n01 * n12 - n11 * n02
-    s4 = n01 * n13 - n11 * n03
-    s5 = n02 * n13 - n12 * n03
-    c5 = n22 * n33 - n23 * n23
-    c4 = n12 * n33 - n13 * n23
-    c3 = n12 * n23 - n13 * n22
-    c2 = n02 * n33 - n03 * n23
-    c1 = n02 * n23 - n03 * n22
-    c0 = n02 * n13 - n03 * n12
-    a0 = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0
+    s0, s1, s2, s3, s4, s5, c0, c1, c2, c3, c4, c5 = _minors(n00, n11, n22, n33, n01, n02, n03,
+                                                             n12, n13, n23)
+    a0 = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0  # det N
     # Newton from above on the quartic, which is convex beyond its largest root: monotone. The
     # start sqrt(3) |C|_F >= s1 + s2 + s3 >= l_max is nearly exact for C near a rotation (two or
     # three steps); stop at 1e-11 relative, where rounding takes over.
@@ -90,18 +99,8 @@ def _horn_one(C, q, R, b):
     # folded out). The shift keeps A off exact singularity.
     lam += 1e-10 * 2.0 * np.sqrt(fro)
     m00, m11, m22, m33 = n00 - lam, n11 - lam, n22 - lam, n33 - lam
-    s0 = m00 * m11 - n01 * n01
-    s1 = m00 * n12 - n01 * n02
-    s2 = m00 * n13 - n01 * n03
-    s3 = n01 * n12 - m11 * n02
-    s4 = n01 * n13 - m11 * n03
-    s5 = n02 * n13 - n12 * n03
-    c5 = m22 * m33 - n23 * n23
-    c4 = n12 * m33 - n13 * n23
-    c3 = n12 * n23 - n13 * m22
-    c2 = n02 * m33 - n03 * n23
-    c1 = n02 * n23 - n03 * m22
-    c0 = n02 * n13 - n03 * n12
+    s0, s1, s2, s3, s4, s5, c0, c1, c2, c3, c4, c5 = _minors(m00, m11, m22, m33, n01, n02, n03,
+                                                             n12, n13, n23)
     j00 = m11 * c5 - n12 * c4 + n13 * c3
     j01 = -n01 * c5 + n02 * c4 - n03 * c3
     j02 = n13 * s5 - n23 * s4 + m33 * s3

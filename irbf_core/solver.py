@@ -104,6 +104,8 @@ class RigiditySystem:
         ``G^T diag(w) G + Q_free + lambda (on the RBF rows) + a tiny affine gauge``.
     Q_free : (K, K) float64 array or None
     lam : float
+    Q_energy : (K, K) float64 array
+        The quadratic energy terms that do not depend on the handles (lambda, ``Q_free``).
     """
 
     G: np.ndarray
@@ -114,6 +116,7 @@ class RigiditySystem:
     H: np.ndarray
     Q_free: np.ndarray
     lam: float
+    Q_energy: np.ndarray
 
 
 def rigidity_system(G, weights, lam, free_rows=None, free_weights=None):
@@ -140,8 +143,12 @@ def rigidity_system(G, weights, lam, free_rows=None, free_weights=None):
         Q_free = (D * np.asarray(free_weights, dtype=np.float64).reshape(-1)[:, None]).T @ D
         H += Q_free
     H[np.diag_indices(K)] += lam * (1.0 - affine) + AFFINE_GAUGE * affine
+    Q_energy = np.diag(lam * (1.0 - affine))
+    if Q_free is not None:
+        Q_energy += Q_free
     return RigiditySystem(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, G32=G.astype(np.float32),
-                          GtW32=GtW.astype(np.float32), H=H, Q_free=Q_free, lam=float(lam))
+                          GtW32=GtW.astype(np.float32), H=H, Q_free=Q_free, lam=float(lam),
+                          Q_energy=Q_energy)
 
 
 def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", max_hard=None,
@@ -218,9 +225,7 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
         except np.linalg.LinAlgError:
             raise IRBFError("the global system is not positive definite; increase lambda") from None
     H_inv = None
-    Q_energy = np.diag(system.lam * (np.arange(K) >= AFFINE_ROWS))
-    if Q_free is not None:
-        Q_energy += Q_free
+    Q_energy = system.Q_energy.copy()
     if mode == "soft":
         H_inv = scipy.linalg.cho_solve(factor, np.eye(K), check_finite=False)
         if nc:
