@@ -28,11 +28,28 @@ def xdo(display, *args):
                    env={**os.environ, "DISPLAY": display})
 
 
-def start_editor(tmp_path, *args, display=":97"):
+def start_xvfb():
+    """Xvfb on a free display number; returns (display, process) once the server accepts clients.
+
+    ``-displayfd`` makes the server choose a free number and write it once it is ready, so a
+    loaded machine or a display left over by another run cannot make the editor start too early.
+    """
+    read_fd, write_fd = os.pipe()
+    xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "1280x800x24"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            pass_fds=(write_fd,))
+    os.close(write_fd)
+    with os.fdopen(read_fd) as pipe:
+        number = pipe.readline().strip()  # blocks until the server is up (or has exited)
+    if not number:
+        xvfb.kill()
+        pytest.fail("Xvfb did not start")
+    return f":{number}", xvfb
+
+
+def start_editor(tmp_path, *args):
     """Xvfb and the editor on the fork demo; yields (display, app, tmp) once it is ready."""
-    xvfb = subprocess.Popen(["Xvfb", display, "-screen", "0", "1280x800x24"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(1.5)
+    display, xvfb = start_xvfb()
     log = open(tmp_path / "editor.log", "w")
     env = {**os.environ, "DISPLAY": display, "IRBF_CACHE_DIR": str(tmp_path / "cache"),
            "IRBF_CONFIG_DIR": str(tmp_path / "config")}
@@ -45,6 +62,11 @@ def start_editor(tmp_path, *args, display=":97"):
             break
         time.sleep(0.5)
     time.sleep(2.0)
+    if app.poll() is not None:
+        xvfb.terminate()
+        log.close()
+        pytest.fail(f"the editor exited ({app.returncode}):\n"
+                    + (tmp_path / "editor.log").read_text()[-3000:])
     try:
         yield display, app, tmp_path
     finally:
@@ -106,7 +128,7 @@ def test_click_adds_a_handle_and_the_gizmo_drags_the_mesh(editor):
 
 @pytest.fixture()
 def slow_editor(tmp_path):
-    yield from start_editor(tmp_path, "--max-fps", "1", "--no-warm", display=":98")
+    yield from start_editor(tmp_path, "--max-fps", "1", "--no-warm")
 
 
 def test_quick_taps_at_one_frame_per_second_are_not_lost(slow_editor):
