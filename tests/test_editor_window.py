@@ -47,6 +47,17 @@ def start_xvfb():
     return f":{number}", xvfb
 
 
+def stop(xvfb):
+    """Terminate Xvfb and wait: a server still shutting down removes its socket, which the
+    next test's server, given the same free number, may already have made."""
+    xvfb.terminate()
+    try:
+        xvfb.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        xvfb.kill()
+        xvfb.wait()
+
+
 def start_editor(tmp_path, *args):
     """Xvfb and the editor on the fork demo; yields (display, app, tmp) once it is ready."""
     display, xvfb = start_xvfb()
@@ -63,7 +74,7 @@ def start_editor(tmp_path, *args):
         time.sleep(0.5)
     time.sleep(2.0)
     if app.poll() is not None:
-        xvfb.terminate()
+        stop(xvfb)
         log.close()
         pytest.fail(f"the editor exited ({app.returncode}):\n"
                     + (tmp_path / "editor.log").read_text()[-3000:])
@@ -72,7 +83,7 @@ def start_editor(tmp_path, *args):
     finally:
         app.terminate()
         app.wait(timeout=20)
-        xvfb.terminate()
+        stop(xvfb)
         log.close()
 
 
