@@ -372,7 +372,9 @@ def touching_parts(seed=0, kind=None, slot_voxels=None, subdivisions=4):
     info : dict
         ``anchor``, ``moved``, ``other``: vertex ids of the joint (anchored), of the moved
         part's tip and of the other part's tip; ``lift``: the moved tip's translation (3,);
-        ``kind``, ``slot``: the slot's width, ``slot_voxels``, ``bent``.
+        ``kind``, ``slot``: the slot's width, ``slot_voxels``, ``bent``; ``profile``: (n, 3)
+        each vertex in the profile's frame before the bend and turn (x across the parts, z
+        along them).
     """
     rng = np.random.default_rng(seed)
     kind = TOUCHING_KINDS[rng.integers(len(TOUCHING_KINDS))] if kind is None else kind
@@ -443,5 +445,5 @@ def touching_parts(seed=0, kind=None, slot_voxels=None, subdivisions=4):
     lift_dir = R @ np.array([0.0, 1.0, 0.0])  # out of the profile's plane
     info = {"kind": kind, "slot": slot, "slot_voxels": slot_voxels, "bent": bent,
             "anchor": np.flatnonzero(joint(P)), "moved": np.flatnonzero(moved(P)),
-            "other": np.flatnonzero(other(P)), "lift": 0.3 * lift_dir}
+            "other": np.flatnonzero(other(P)), "lift": 0.3 * lift_dir, "profile": P}
     return np.asarray(V, dtype=np.float64), F, info

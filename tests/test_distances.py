@@ -11,7 +11,7 @@ from irbf_core.distances.grid import (UNREACHABLE, grid_with_at_most, make_domai
 from irbf_core.distances.heat import heat_grid_distances
 from irbf_core.frame import UnitFrame
 from irbf_core.sampling import sample_centers
-from irbf_core.shapes import tuning_fork, u_shape, u_tip_path_length
+from irbf_core.shapes import touching_parts, tuning_fork, u_shape, u_tip_path_length
 from irbf_core.volume import voxelize_interior, winding_number_inside
 
 VOLUME_METHODS = ["fmm", "heat", "mvc"]
@@ -162,6 +162,27 @@ def test_no_vertex_of_one_prong_is_bridged_to_the_other(method, resolution):
     d = make_interior_distance(method, Vn, F, top_of_left, grid=grid)(Vn[right])[:, 0] * frame.scale
     through_the_body = (1.6 - 0.25) + 0.27 + (V[right, 2] - 0.25)
     assert np.min(d / through_the_body) >= 0.8
+
+
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+@pytest.mark.parametrize("seed", [0, 3])
+def test_no_vertex_at_the_end_of_a_slot_is_bridged(method, seed):
+    # Two bars joined by a bridge, turned off the grid axes (bent too for seed 3). At the
+    # slot's open end a vertex's cell can have no corner inside (each holds the values of its
+    # nearest usable voxel, from either bar) or only outside corners it reaches across the
+    # slot: such vertices took 13-35% of the path through the bridge.
+    V, F, info = touching_parts(seed)  # family members 0 and 3: bridges
+    assert info["kind"] == "bridge"
+    frame, Vn, grid = unit(V, F)
+    P = info["profile"]
+    top = P[info["anchor"], 2].max()  # the bridge's upper edge
+    centres = info["moved"][::7]
+    other = np.flatnonzero((P[:, 0] > 0) & (P[:, 2] > top + 0.05))
+    d = make_interior_distance(method, Vn, F, Vn[centres], grid=grid)(Vn[other]) * frame.scale
+    # Any path between the bars runs down to the bridge and up again; a bend shortens the
+    # inner side's length by at most a fifth.
+    through_the_bridge = (P[centres, 2][None, :] - top) + (P[other, 2][:, None] - top)
+    assert np.min(d / through_the_bridge) >= 0.75
 
 
 def lifted_other_tip(V, F, distance, **params):

@@ -250,13 +250,28 @@ class VoxelDomain:
                         hi[ok] = np.maximum(hi[ok], values)
                     spread = np.max(np.where(np.isfinite(hi - lo), hi - lo, 0.0), axis=1)
                     rows = rows[spread > jump]
+                blind = np.zeros(0, dtype=np.int64)
                 if rows.size:
-                    w[rows] = self._same_side_weights(P[rows], ijk[rows], w[rows])
+                    w[rows], none_seen = self._same_side_weights(P[rows], ijk[rows], w[rows])
+                    blind = rows[none_seen]
+                if blind.size:
+                    # No corner of the cell on the point's side (a corner of a part where it
+                    # meets a slit, every corner outside and filled from either side): the
+                    # usable voxels near it that it reaches stand in.
+                    near_idx, near_w, found = self._reachable_usable(P[blind])
+                    blind_out = np.zeros((blind.size, fields.shape[0]))
+                    _accumulate_corners(fields_T, near_idx, near_w, blind_out)
+                    blind_out /= np.where(found, near_w.sum(axis=1), 1.0)[:, None]
+                    blind, blind_out = blind[found], blind_out[found]
+                    w[blind] = 0.0
             acc = np.zeros((P.shape[0], fields.shape[0]))
             _accumulate_corners(fields_T, idx, w, acc)
             wsum = w.sum(axis=1)
             missing = wsum < 1e-9
             out[s:s + chunk] = acc / np.where(missing, 1.0, wsum)[:, None]
+            if self.surface is not None and blind.size:
+                out[s + blind] = blind_out
+                missing[blind] = False
             if missing.any():
                 # Far outside: nearest active voxel plus the way there.
                 dist, nearest = self._active_tree().query(P[missing])
@@ -290,8 +305,15 @@ class VoxelDomain:
 
     def _same_side_weights(self, P, ijk, w, samples=(0.25, 0.5, 0.75)):
         """Corner weights (p, 8) of points ``P`` (p, 3) with the corners ``ijk`` (p, 8, 3) that
-        a straight segment from the point cannot reach inside the shape set to zero."""
+        are not usable, or that a straight segment from the point cannot reach inside the
+        shape, set to zero; and (p,) bool, the points left with no corner.
+
+        A corner outside the shape, or a barrier, holds the values of its nearest usable
+        voxel, which near the end of a slit may lie across it."""
         V, F = self.surface
+        valid = np.all((ijk >= 0) & (ijk < np.array(self.grid.shape)), axis=2)
+        usable = np.zeros(valid.shape, dtype=bool)
+        usable[valid] = self.usable[tuple(ijk[valid].T)]
         C = self.grid.voxel_centers(ijk.reshape(-1, 3)).reshape(-1, 8, 3)
         ts = np.asarray(samples)
         Q = P[:, None, None, :] + ts[None, None, :, None] * (C - P[:, None, :])[:, :, None, :]
@@ -299,7 +321,7 @@ class VoxelDomain:
         # voxel centre on the same face, is no path (a grid can put voxels right on a face).
         inside = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
             P.shape[0], 8, ts.size)
-        reach = inside.all(axis=2)
+        reach = inside.all(axis=2) & usable
         kept = w * reach
         # A point on a voxel plane weighs only the corners on that plane; when those are not
         # on its side, the reachable corners of its cell stand in, nearest first.
@@ -307,10 +329,48 @@ class VoxelDomain:
         if lost.any():
             gap = np.linalg.norm(C[lost] - P[lost, None, :], axis=2)
             kept[lost] = reach[lost] / (gap + 1e-3 * self.grid.spacing)
-        # A point with no corner on its side at all (in a gap, or outside) keeps them all.
+        # A point with no corner on its side at all keeps them all; the caller looks further.
         lost = kept.sum(axis=1) < 1e-9
         kept[lost] = w[lost]
-        return kept
+        return kept, lost
+
+    def _reachable_usable(self, P, k=27, reach=3.0, samples=(0.25, 0.5, 0.75)):
+        """The usable voxels within ``reach`` spacings of each point ``P`` (p, 3) that a
+        segment from it reaches strictly inside the shape, for points none of whose cell
+        corners it reaches.
+
+        Returns
+        -------
+        idx : (p, k) int64 array
+            Active compact indices of those voxels (-1 for none).
+        w : (p, k) float64 array
+            Inverse-distance weights (0 where ``idx`` is -1).
+        found : (p,) bool array
+            Whether any voxel was reached.
+        """
+        from scipy.spatial import cKDTree
+
+        if getattr(self, "_usable_tree", None) is None:
+            usable_ijk = np.argwhere(self.usable)
+            self._usable_tree = (cKDTree(self.grid.voxel_centers(usable_ijk)),
+                                 self.index[tuple(usable_ijk.T)])
+        tree, active_of_usable = self._usable_tree
+        k = min(k, tree.n)
+        dist, nn = tree.query(P, k=k, distance_upper_bound=reach * self.grid.spacing)
+        dist, nn = dist.reshape(P.shape[0], k), nn.reshape(P.shape[0], k)
+        ok = np.isfinite(dist)
+        pi, ci = np.nonzero(ok)
+        V, F = self.surface
+        ts = np.asarray(samples)
+        C = tree.data[nn[pi, ci]]
+        Q = P[pi, None, :] + ts[None, :, None] * (C - P[pi])[:, None, :]
+        seen = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
+            pi.size, ts.size).all(axis=1)
+        idx = np.full((P.shape[0], k), -1, dtype=np.int64)
+        w = np.zeros((P.shape[0], k))
+        idx[pi[seen], ci[seen]] = active_of_usable[nn[pi[seen], ci[seen]]]
+        w[pi[seen], ci[seen]] = 1.0 / (dist[pi[seen], ci[seen]] + 1e-3 * self.grid.spacing)
+        return idx, w, w.sum(axis=1) > 0
 
 
 def make_domain(grid: InteriorGrid, V, F, cut_slits=True, min_piece=8):
