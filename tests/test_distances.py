@@ -165,24 +165,26 @@ def test_no_vertex_of_one_prong_is_bridged_to_the_other(method, resolution):
 
 
 @pytest.mark.parametrize("method", ["fmm", "heat"])
-@pytest.mark.parametrize("seed", [0, 3])
-def test_no_vertex_at_the_end_of_a_slot_is_bridged(method, seed):
-    # Two bars joined by a bridge, turned off the grid axes (bent too for seed 3). At the
-    # slot's open end a vertex's cell can have no corner inside (each holds the values of its
-    # nearest usable voxel, from either bar) or only outside corners it reaches across the
-    # slot: such vertices took 13-35% of the path through the bridge.
-    V, F, info = touching_parts(seed)  # family members 0 and 3: bridges
-    assert info["kind"] == "bridge"
+@pytest.mark.parametrize("seed", [0, 3, 25])
+def test_no_vertex_at_a_slot_is_bridged(method, seed):
+    # Family members 0 and 3: two bars joined by a bridge (3 is bent), slots of 0.7-0.8 voxel;
+    # 25: three fingers, slots of 0.3 voxel. All turned off the grid axes. At a slot's open end
+    # a vertex's cell can have no corner inside (each holds the values of its nearest usable
+    # voxel, from either part) or only outside corners across the slot; along a slot of 0.3
+    # voxel the winding-number samples of a segment step over it. Such vertices took 8-35%
+    # of the path through the joint.
+    V, F, info = touching_parts(seed)
     frame, Vn, grid = unit(V, F)
     P = info["profile"]
-    top = P[info["anchor"], 2].max()  # the bridge's upper edge
+    top = P[info["anchor"], 2].max()  # the joint's upper edge
+    lo, hi = P[info["other"], 0].min(), P[info["other"], 0].max()
     centres = info["moved"][::7]
-    other = np.flatnonzero((P[:, 0] > 0) & (P[:, 2] > top + 0.05))
+    other = np.flatnonzero((P[:, 0] >= lo) & (P[:, 0] <= hi) & (P[:, 2] > top + 0.05))
     d = make_interior_distance(method, Vn, F, Vn[centres], grid=grid)(Vn[other]) * frame.scale
-    # Any path between the bars runs down to the bridge and up again; a bend shortens the
+    # Any path between the parts runs down to the joint and up again; a bend shortens the
     # inner side's length by at most a fifth.
-    through_the_bridge = (P[centres, 2][None, :] - top) + (P[other, 2][:, None] - top)
-    assert np.min(d / through_the_bridge) >= 0.75
+    through_the_joint = (P[centres, 2][None, :] - top) + (P[other, 2][:, None] - top)
+    assert np.min(d / through_the_joint) >= 0.75
 
 
 def lifted_other_tip(V, F, distance, **params):

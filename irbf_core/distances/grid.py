@@ -322,6 +322,7 @@ class VoxelDomain:
         inside = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
             P.shape[0], 8, ts.size)
         reach = inside.all(axis=2) & usable
+        reach[reach] = _clear_from(V, F, np.broadcast_to(P[:, None, :], C.shape)[reach], C[reach])
         kept = w * reach
         # A point on a voxel plane weighs only the corners on that plane; when those are not
         # on its side, the reachable corners of its cell stand in, nearest first.
@@ -366,6 +367,7 @@ class VoxelDomain:
         Q = P[pi, None, :] + ts[None, :, None] * (C - P[pi])[:, None, :]
         seen = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
             pi.size, ts.size).all(axis=1)
+        seen[seen] = _clear_from(V, F, P[pi[seen]], C[seen])
         idx = np.full((P.shape[0], k), -1, dtype=np.int64)
         w = np.zeros((P.shape[0], k))
         idx[pi[seen], ci[seen]] = active_of_usable[nn[pi[seen], ci[seen]]]
@@ -434,6 +436,14 @@ def segments_clear(V, F, A, B, chunk=500_000):
             face, t, _ = tree.intersect_ray_first(V, F, np.ascontiguousarray(a), np.ascontiguousarray(d))
             out[s:s + chunk] &= (face < 0) | (t >= 1.0 - 1e-6)  # a hit at the end: B on the surface
     return out
+
+
+def _clear_from(V, F, P, C, start=0.05):
+    """(k,) bool: whether the segments from points ``P`` (k, 3), on or near the surface, to
+    ``C`` (k, 3) cross no triangle, cast from ``start`` of the way along so that the point's
+    own face does not count. Winding-number samples along a segment step over a slot
+    narrower than their spacing (a third of a voxel); a ray does not."""
+    return segments_clear(V, F, P + start * (C - P), C)
 
 
 def sphere_contacts(sphere_centers, medial_radii, P, V, F):
