@@ -64,3 +64,16 @@ def timed(fn, *args, repeat=1, **kwargs):
         out = fn(*args, **kwargs)
         times.append(time.perf_counter() - t)
     return out, float(np.median(times))
+
+
+def parse_settings(text):
+    """IRBFParams from ``"key=value,key=value"``: ints, floats, or names (``distance=fmm``)."""
+    out = {}
+    for item in filter(None, (text or "").split(",")):
+        key, value = item.split("=")
+        key, value = key.strip(), value.strip()
+        try:
+            out[key] = int(value) if value.lstrip("-").isdigit() else float(value)
+        except ValueError:
+            out[key] = value
+    return out

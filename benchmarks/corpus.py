@@ -25,18 +25,7 @@ from pathlib import Path
 import numpy as np
 from _corpus import (MESHES, POSES, SURVEY, arap_surface, arap_tets, load_corpus_mesh, pose,
                      stretch, tetrahedralize, view)
-from _survey import DATA, ROOT
-
-
-def parse_settings(text):
-    out = {}
-    for item in filter(None, (text or "").split(",")):
-        key, value = item.split("=")
-        try:
-            out[key] = int(value) if value.lstrip("-").isdigit() else float(value)
-        except ValueError:
-            out[key] = value
-    return out
+from _survey import DATA, ROOT, parse_settings
 
 
 def irbf_deformer(V, F, method, settings):

@@ -28,22 +28,10 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from _survey import ROOT  # noqa: F401  (puts the repository on sys.path)
+from _survey import parse_settings
 
 DEFAULT_SETTINGS = ["", "affine_gauge=1", "h=0.1", "h=0.15", "h=0.25", "lam=1e-5", "lam=1e-10", "n_centers=300",
                     "max_spheres=1500,max_overlap=0.9", "rank_tol=1e-7"]
-
-
-def parse(setting):
-    out = {}
-    for item in filter(None, setting.split(",")):
-        key, value = item.split("=")
-        value = value.strip()
-        try:
-            out[key.strip()] = int(value) if value.isdigit() else float(value)
-        except ValueError:
-            out[key.strip()] = value  # a name: structure=octahedron
-    return out
 
 
 def family_leak(V, F, info, params, iterations=200):
@@ -70,7 +58,7 @@ def family(args):
     from irbf_core import IRBFParams
     from irbf_core.shapes import touching_parts
 
-    settings = parse(args.set)
+    settings = parse_settings(args.set)
     seeds = range(args.first, args.first + args.family)
     members = [(seed, *touching_parts(seed)) for seed in seeds]
     print(f"{'member':8s} {'kind':8s} {'slot vox':>8s} {'bent':>5s} " + " ".join(
@@ -127,7 +115,7 @@ def main():
     print(f"{'setting':34s} {'leak %':>7s} {'leak @10 it %':>13s} {'energy':>11s} {'held':>11s} "
           f"{'prong distortion, leaking / held':>32s}")
     for setting in args.settings:
-        params = parse(setting)
+        params = parse_settings(setting)
         solver.AFFINE_GAUGE = params.pop("affine_gauge", 1e-9)
         d = Deformer(V, F, IRBFParams(distance=args.distance, **params))
         d.set_handles([Handle(base), Handle(left, lift), Handle(right)])

@@ -1,7 +1,7 @@
 """The deformation survey (Botsch & Sorkine 2008): IRBF per distance method beside libigl's ARAP.
 
     python benchmarks/survey.py [--models bar,cylinder,cactus,plane] [--methods euclidean,fmm,heat,mvc]
-                                [--figures docs/figures] [--arap-iterations 100]
+                                [--figures docs/figures] [--arap-iterations 100] [--set h=0.1,...]
 
 libigl's ARAP (``igl.arap_precomputation`` / ``igl.arap_solve``) runs on the same constraints
 twice: started from the rest pose, and from a biharmonic solution (``igl.harmonic``, k = 2), as
@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 from _render import render
-from _survey import load_survey, require_data, surface_arap_energy
+from _survey import load_survey, parse_settings, require_data, surface_arap_energy
 
 
 def arap_pose(V, F, handles, iterations, start="rest"):
@@ -41,11 +41,11 @@ def arap_pose(V, F, handles, iterations, start="rest"):
     return U, pre, time.perf_counter() - t
 
 
-def irbf_pose(V, F, handles, method, iterations=200):
+def irbf_pose(V, F, handles, method, iterations=200, settings=None):
     from irbf_core import Deformer, IRBFParams
 
     t = time.perf_counter()
-    d = Deformer(V, F, IRBFParams(distance=method))
+    d = Deformer(V, F, IRBFParams(distance=method, **(settings or {})))
     pre = time.perf_counter() - t
     d.set_handles(handles)
     t = time.perf_counter()
@@ -73,7 +73,9 @@ def main():
     ap.add_argument("--methods", default="euclidean,fmm,heat,mvc")
     ap.add_argument("--arap-iterations", type=int, default=100)
     ap.add_argument("--figures", default=None, help="folder for one PNG per model")
+    ap.add_argument("--set", default="", help="IRBFParams for every IRBF run, key=value,...")
     args = ap.parse_args()
+    settings = parse_settings(args.set)
     require_data()
     print(f"{'model':9s} {'method':16s} {'error %':>8s} {'volume':>7s} {'ARAP E':>8s} "
           f"{'mean d %':>8s} {'max d %':>8s} {'pre s':>6s} {'solve s':>7s}")
@@ -86,7 +88,7 @@ def main():
         U, pre, solve = arap_pose(V, F, handles, args.arap_iterations, "rest")
         runs.append(("ARAP rest", U, pre, solve))
         for method in args.methods.split(","):
-            U, pre, solve = irbf_pose(V, F, handles, method)
+            U, pre, solve = irbf_pose(V, F, handles, method, settings=settings)
             runs.append((f"IRBF {method}", U, pre, solve))
         for label, U, pre, solve in runs:
             d = np.linalg.norm(U - reference, axis=1) / diag
