@@ -305,15 +305,10 @@ class VoxelDomain:
 
     def _same_side_weights(self, P, ijk, w, samples=(0.25, 0.5, 0.75)):
         """Corner weights (p, 8) of points ``P`` (p, 3) with the corners ``ijk`` (p, 8, 3) that
-        are not usable, or that a straight segment from the point cannot reach inside the
-        shape, set to zero; and (p,) bool, the points left with no corner.
-
-        A corner outside the shape, or a barrier, holds the values of its nearest usable
-        voxel, which near the end of a slit may lie across it."""
+        a straight segment from the point cannot reach inside the shape set to zero; and (p,)
+        bool, the points left with no corner (the caller looks further)."""
         V, F = self.surface
         valid = np.all((ijk >= 0) & (ijk < np.array(self.grid.shape)), axis=2)
-        usable = np.zeros(valid.shape, dtype=bool)
-        usable[valid] = self.usable[tuple(ijk[valid].T)]
         C = self.grid.voxel_centers(ijk.reshape(-1, 3)).reshape(-1, 8, 3)
         ts = np.asarray(samples)
         Q = P[:, None, None, :] + ts[None, None, :, None] * (C - P[:, None, :])[:, :, None, :]
@@ -321,7 +316,7 @@ class VoxelDomain:
         # voxel centre on the same face, is no path (a grid can put voxels right on a face).
         inside = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
             P.shape[0], 8, ts.size)
-        reach = inside.all(axis=2) & usable
+        reach = inside.all(axis=2) & valid
         reach[reach] = _clear_from(V, F, np.broadcast_to(P[:, None, :], C.shape)[reach], C[reach])
         kept = w * reach
         # A point on a voxel plane weighs only the corners on that plane; when those are not
