@@ -307,17 +307,10 @@ class VoxelDomain:
         """Corner weights (p, 8) of points ``P`` (p, 3) with the corners ``ijk`` (p, 8, 3) that
         a straight segment from the point cannot reach inside the shape set to zero; and (p,)
         bool, the points left with no corner (the caller looks further)."""
-        V, F = self.surface
         valid = np.all((ijk >= 0) & (ijk < np.array(self.grid.shape)), axis=2)
         C = self.grid.voxel_centers(ijk.reshape(-1, 3)).reshape(-1, 8, 3)
-        ts = np.asarray(samples)
-        Q = P[:, None, None, :] + ts[None, None, :, None] * (C - P[:, None, :])[:, :, None, :]
-        # Strictly inside (w > 3/4): a segment lying in the surface, between a vertex and a
-        # voxel centre on the same face, is no path (a grid can put voxels right on a face).
-        inside = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
-            P.shape[0], 8, ts.size)
-        reach = inside.all(axis=2) & valid
-        reach[reach] = _clear_from(V, F, np.broadcast_to(P[:, None, :], C.shape)[reach], C[reach])
+        reach = np.zeros(valid.shape, dtype=bool)
+        reach[valid] = self._reaches(np.broadcast_to(P[:, None, :], C.shape)[valid], C[valid], samples)
         kept = w * reach
         # A point on a voxel plane weighs only the corners on that plane; when those are not
         # on its side, the reachable corners of its cell stand in, nearest first.
@@ -329,6 +322,19 @@ class VoxelDomain:
         lost = kept.sum(axis=1) < 1e-9
         kept[lost] = w[lost]
         return kept, lost
+
+    def _reaches(self, P, C, samples=(0.25, 0.5, 0.75)):
+        """(k,) bool: whether the segment from each point ``P`` (k, 3) to ``C`` (k, 3) stays
+        strictly inside the shape: the winding number above 3/4 at ``samples`` of its length
+        (a segment lying in the surface, between a vertex and a voxel centre on the same
+        face, is no path), and a ray along it crossing no triangle (:func:`_clear_from`)."""
+        V, F = self.surface
+        ts = np.asarray(samples)
+        Q = P[:, None, :] + ts[None, :, None] * (C - P)[:, None, :]
+        reach = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
+            P.shape[0], ts.size).all(axis=1)
+        reach[reach] = _clear_from(V, F, P[reach], C[reach])
+        return reach
 
     def _reachable_usable(self, P, k=27, reach=3.0, samples=(0.25, 0.5, 0.75)):
         """The usable voxels within ``reach`` spacings of each point ``P`` (p, 3) that a
@@ -356,13 +362,7 @@ class VoxelDomain:
         dist, nn = dist.reshape(P.shape[0], k), nn.reshape(P.shape[0], k)
         ok = np.isfinite(dist)
         pi, ci = np.nonzero(ok)
-        V, F = self.surface
-        ts = np.asarray(samples)
-        C = tree.data[nn[pi, ci]]
-        Q = P[pi, None, :] + ts[None, :, None] * (C - P[pi])[:, None, :]
-        seen = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
-            pi.size, ts.size).all(axis=1)
-        seen[seen] = _clear_from(V, F, P[pi[seen]], C[seen])
+        seen = self._reaches(P[pi], tree.data[nn[pi, ci]], samples)
         idx = np.full((P.shape[0], k), -1, dtype=np.int64)
         w = np.zeros((P.shape[0], k))
         idx[pi[seen], ci[seen]] = active_of_usable[nn[pi[seen], ci[seen]]]
