@@ -1,7 +1,7 @@
 """Vertex distance rows made 1-Lipschitz along the mesh's edges, and what that does to a bend.
 
     python benchmarks/lipschitz_rows.py --meshes elephant.obj,armadillo.obj [--methods fmm,heat]
-                                        [--generated quadruped:0,...] [--lower]
+                                        [--generated quadruped:0,...] [--lower] [--slope 1.5]
 
 A distance from a centre changes along a surface edge by at most the edge's length (the edge
 lies in the closed solid). The grid methods' values at the vertices break this, by several edge
@@ -9,7 +9,8 @@ lengths where a thin part meets the body. Per mesh and method this prints the la
 over an edge (in edge lengths), then the max and 99.9th-percentile edge stretch of the
 ``bend60`` pose of benchmarks/corpus.py, 200 iterations: with the rows as precomputed, and with
 every column replaced by the midpoint of its largest 1-Lipschitz minorant and smallest
-majorant on the edge graph (McShane-Whitney; ``--lower``: the minorant). Only the vertex rows
+majorant on the edge graph (McShane-Whitney; ``--lower``: the minorant; ``--slope k``: the
+k-Lipschitz ones, which leave jumps of up to k edge lengths as they are). Only the vertex rows
 (display and constraints) change; the structure points keep their distances.
 """
 
@@ -46,7 +47,7 @@ def edge_graph(V, F):
 
 
 @numba.njit(cache=True)
-def _minorant(values, indptr, indices, lengths):
+def _minorant(values, indptr, indices, lengths, slope):
     """``min_u values[u] + path(u, v)`` at every v: Dijkstra seeded with every vertex."""
     n = values.shape[0]
     best = values.copy()
@@ -56,7 +57,7 @@ def _minorant(values, indptr, indices, lengths):
     heap.pop()
     for v in range(n):
         for k in range(indptr[v], indptr[v + 1]):
-            if values[v] + lengths[k] < values[indices[k]]:
+            if values[v] + slope * lengths[k] < values[indices[k]]:
                 heap.append((values[v], v))
                 break
     heapq.heapify(heap)
@@ -66,7 +67,7 @@ def _minorant(values, indptr, indices, lengths):
             continue
         for k in range(indptr[v], indptr[v + 1]):
             u = indices[k]
-            du = d + lengths[k]
+            du = d + slope * lengths[k]
             if du < best[u]:
                 best[u] = du
                 heapq.heappush(heap, (du, u))
@@ -74,18 +75,18 @@ def _minorant(values, indptr, indices, lengths):
 
 
 @numba.njit(parallel=True, cache=True)
-def _midpoint_columns(C, indptr, indices, lengths, lower_only):
+def _midpoint_columns(C, indptr, indices, lengths, lower_only, slope):
     out = np.empty_like(C)
     for j in numba.prange(C.shape[0]):
-        low = _minorant(C[j], indptr, indices, lengths)
+        low = _minorant(C[j], indptr, indices, lengths, slope)
         if lower_only:
             out[j] = low
         else:
-            out[j] = 0.5 * (low - _minorant(-C[j], indptr, indices, lengths))
+            out[j] = 0.5 * (low - _minorant(-C[j], indptr, indices, lengths, slope))
     return out
 
 
-def lipschitz_midpoint(D, V, F, lower_only=False):
+def lipschitz_midpoint(D, V, F, lower_only=False, slope=1.0):
     """Each column of ``D`` made 1-Lipschitz along the edges of (V, F) (see the module doc).
 
     Parameters
@@ -110,7 +111,7 @@ def lipschitz_midpoint(D, V, F, lower_only=False):
     out = np.empty_like(D)
     for s in range(0, m, BLOCK):
         C = np.ascontiguousarray(D[:, s:s + BLOCK].T, dtype=np.float64)
-        out[:, s:s + BLOCK] = _midpoint_columns(C, indptr, indices, lengths, lower_only).T
+        out[:, s:s + BLOCK] = _midpoint_columns(C, indptr, indices, lengths, lower_only, float(slope)).T
     return out
 
 
@@ -150,6 +151,7 @@ def main():
     ap.add_argument("--generated", default="")
     ap.add_argument("--methods", default="fmm,heat")
     ap.add_argument("--lower", action="store_true", help="the minorant instead of the midpoint")
+    ap.add_argument("--slope", type=float, default=1.0, help="make the rows this-Lipschitz")
     args = ap.parse_args()
     names = [m for m in args.meshes.split(",") if m] + [g for g in args.generated.split(",") if g]
     print(f"{'mesh':22s} {'method':7s} {'jump':>6s} {'max':>7s} {'p99.9':>6s} {'max fixed':>9s} {'p99.9 fixed':>11s}")
@@ -162,7 +164,7 @@ def main():
             jump = lipschitz_violation(d.pre.D_vertices, d.pre.Vn, F)
             for fixed in (False, True):
                 if fixed:
-                    d.pre.D_vertices = lipschitz_midpoint(d.pre.D_vertices, d.pre.Vn, F, args.lower)
+                    d.pre.D_vertices = lipschitz_midpoint(d.pre.D_vertices, d.pre.Vn, F, args.lower, args.slope)
                     d._build("basis")
                 d.reset_pose()
                 d.set_handles(handles)
