@@ -30,19 +30,17 @@ BLOCK = 32
 
 def edge_graph(V, F):
     """The mesh's edge graph in CSR form: (indptr (n + 1,), indices (2e,), lengths (2e,))."""
+    from irbf_core.topology import unique_edges
+
     V = np.asarray(V, dtype=np.float64)
-    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
-    E = np.vstack([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    E = np.unique(np.sort(E, axis=1), axis=0)
+    E = unique_edges(F)
     E = E[E[:, 0] != E[:, 1]]
     length = np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1)
     n = V.shape[0]
     A = scipy.sparse.csr_matrix((np.concatenate([length, length]),
                                  (np.concatenate([E[:, 0], E[:, 1]]), np.concatenate([E[:, 1], E[:, 0]]))),
                                 shape=(n, n))
-    A.sum_duplicates()
     A.sort_indices()
-    # csr_matrix drops explicit zeros only on eliminate_zeros; zero-length edges stay as edges.
     return A.indptr.astype(np.int64), A.indices.astype(np.int64), A.data.astype(np.float64)
 
 
@@ -98,6 +96,8 @@ def lipschitz_midpoint(D, V, F, lower_only=False, slope=1.0):
     F : (f, 3) int array
     lower_only : bool
         Return the largest 1-Lipschitz minorant instead of the midpoint.
+    slope : float
+        Make the columns ``slope``-Lipschitz instead (jumps up to ``slope`` edge lengths stay).
 
     Returns
     -------
@@ -115,30 +115,19 @@ def lipschitz_midpoint(D, V, F, lower_only=False, slope=1.0):
     return out
 
 
-def _edge_terms(D, V, F):
-    """Per block of directed edges: (|D_u - D_v| max over columns, |u - v|)."""
-    indptr, indices, lengths = edge_graph(V, F)
-    rows = np.repeat(np.arange(len(indptr) - 1), np.diff(indptr))
-    D = np.asarray(D, dtype=np.float64)
-    step = 1 << 18
-    for s in range(0, rows.size, step):
-        r, c = rows[s:s + step], indices[s:s + step]
-        yield np.abs(D[r] - D[c]).max(axis=1), lengths[s:s + step]
-
-
 def lipschitz_violation(D, V, F):
     """Largest ``|D[u, j] - D[v, j]| / |u - v|`` over the edges (u, v) of (V, F) and columns j."""
+    from irbf_core.topology import unique_edges
+
+    E = unique_edges(F)
+    length = np.linalg.norm(np.asarray(V, dtype=np.float64)[E[:, 0]] - V[E[:, 1]], axis=1)
+    E, length = E[length > 0], length[length > 0]
+    D = np.asarray(D, dtype=np.float64)
     worst = 0.0
-    for jump, length in _edge_terms(D, V, F):
-        k = length > 0
-        if k.any():
-            worst = max(worst, float((jump[k] / length[k]).max()))
+    for s in range(0, E.shape[0], 1 << 17):  # bounds the (edges, m) temporary
+        e = E[s:s + (1 << 17)]
+        worst = max(worst, float((np.abs(D[e[:, 0]] - D[e[:, 1]]).max(axis=1) / length[s:s + (1 << 17)]).max()))
     return worst
-
-
-def lipschitz_excess(D, V, F):
-    """Largest ``|D[u, j] - D[v, j]| - |u - v|`` over the edges and columns (0 or less when 1-Lipschitz)."""
-    return max(float((jump - length).max()) for jump, length in _edge_terms(D, V, F))
 
 
 def main():
