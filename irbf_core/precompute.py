@@ -4,7 +4,10 @@
     basis = build_basis(pre, params)               # irbf_core.basis
 
 Everything here depends only on the mesh and :data:`~irbf_core.params.IRBFParams.PRECOMPUTE_KEYS`
-(plus a density for adaptive sampling), so it is what the on-disk cache stores.
+(plus a density for adaptive sampling), so it is what the on-disk cache stores. It runs in two
+stages: :func:`precompute_shape` (grid, spheres, centres, proxy: the same for every distance
+method) and :func:`precompute_distances`. The cache keeps the first stage as an entry of its
+own, so a second method of the same shape computes only its distances.
 
 The geometric steps (voxel interior, spheres, the distances' inside tests) run on a closed-ish
 *support surface*; the basis rows are needed at the points that are posed. For a mesh both are
@@ -29,6 +32,7 @@ from .proxy import Proxy, build_proxy
 from .rigidity import structure_points
 from .sampling import sample_centers
 from .spheres import Spheres, fill_spheres
+from .surface_queries import shared_trees
 from .volume import InteriorGrid, vertex_normals, voxelize_interior
 
 #: Rows per chunk when the per-vertex distances are evaluated (bounds the float64 temporaries).
@@ -38,6 +42,71 @@ CHUNK = 65536
 FPS_CANDIDATES = 200_000
 #: The stages of :func:`precompute` with their relative cost, for one progress bar.
 STAGES = [("volume", 2), ("spheres", 2), ("centers", 1), ("distances", 4), ("basis", 1)]
+
+
+@dataclass
+class ShapeStage:
+    """The part of the precomputation that no distance method changes, in the unit frame.
+
+    Attributes
+    ----------
+    frame : UnitFrame
+    Vn : (n, 3) float64 array
+        Rest vertices in the unit frame.
+    F : (f, 3) int64 array
+    grid : InteriorGrid
+    spheres : Spheres
+    centers : (m, 3) float64 array
+    proxy : Proxy or None
+    timings : dict
+        Seconds per stage (or ``shape_cache_load``).
+    support_V : (s, 3) float64 array or None
+        The support surface in the unit frame; None: the mesh itself.
+    support_F : (t, 3) int64 array or None
+    """
+
+    frame: UnitFrame
+    Vn: np.ndarray
+    F: np.ndarray
+    grid: InteriorGrid
+    spheres: Spheres
+    centers: np.ndarray
+    proxy: Proxy = None
+    timings: dict = field(default_factory=dict)
+    support_V: np.ndarray = None
+    support_F: np.ndarray = None
+
+    @property
+    def surface(self):
+        """The support surface ``(V, F)`` in the unit frame (the mesh itself by default)."""
+        if self.support_V is None:
+            return self.Vn, self.F
+        return self.support_V, self.support_F
+
+    def to_arrays(self):
+        """The stage as a dict of plain arrays (its cache entry)."""
+        arrays = {**self.grid.to_arrays(), "sphere_centers": self.spheres.centers,
+                  "sphere_radii": self.spheres.radii, "centers": self.centers}
+        if self.proxy is not None:
+            arrays.update(self.proxy.to_arrays())
+        return arrays
+
+    @staticmethod
+    def from_arrays(arrays, V, F, support=None):
+        """Inverse of :meth:`to_arrays` (also reads a whole :class:`Precomputation`'s arrays)
+        for the mesh (V, F) and support ``(Vs, Fs)`` in the user's frame; raises KeyError or
+        ValueError when the arrays do not fit this mesh."""
+        frame = shape_frame(V)
+        Vn = frame.to_unit(V)
+        proxy = Proxy.from_arrays(arrays) if "proxy_ids" in arrays else None
+        if proxy is not None and proxy.nearest.shape[0] != V.shape[0]:
+            raise ValueError("the cached proxy is for another vertex count")
+        return ShapeStage(
+            frame=frame, Vn=Vn, F=F, grid=InteriorGrid.from_arrays(arrays),
+            spheres=Spheres(arrays["sphere_centers"], arrays["sphere_radii"]),
+            centers=arrays["centers"], proxy=proxy,
+            support_V=None if support is None else frame.to_unit(support[0]),
+            support_F=None if support is None else support[1])
 
 
 @dataclass
@@ -109,16 +178,19 @@ class Precomputation:
         """End points ``(plus, minus)``, each (nb, 3, 3), of the spheres' diameters."""
         return structure_points(self.spheres.centers, self.spheres.radii)
 
+    @property
+    def shape(self):
+        """Its :class:`ShapeStage` (the part every distance method shares)."""
+        return ShapeStage(frame=self.frame, Vn=self.Vn, F=self.F, grid=self.grid,
+                          spheres=self.spheres, centers=self.centers, proxy=self.proxy,
+                          support_V=self.support_V, support_F=self.support_F)
+
     def to_arrays(self):
         """The precomputation as a dict of plain arrays (the cache entry)."""
-        arrays = {**self.grid.to_arrays(),
-                  "sphere_centers": self.spheres.centers, "sphere_radii": self.spheres.radii,
-                  "centers": self.centers,
+        arrays = {**self.shape.to_arrays(),
                   "D_plus": self.D_plus.astype(np.float32), "D_minus": self.D_minus.astype(np.float32),
                   "D_vertices": self.D_vertices.astype(np.float32, copy=False)}
         arrays.update({"distance/" + k: v for k, v in self.distance.to_arrays().items()})
-        if self.proxy is not None:
-            arrays.update(self.proxy.to_arrays())
         return arrays
 
     @staticmethod
@@ -127,25 +199,19 @@ class Precomputation:
         distance method ``distance`` (and the support surface ``(Vs, Fs)`` it was computed
         with, user's frame); raises KeyError, ValueError or IndexError when the arrays do not
         fit this mesh."""
-        frame = shape_frame(V)
-        Vn = frame.to_unit(V)
-        Sn, SF = (Vn, F) if support is None else (frame.to_unit(support[0]), support[1])
+        shape = ShapeStage.from_arrays(arrays, V, F, support)
         a = arrays
-        proxy = Proxy.from_arrays(a) if "proxy_ids" in a else None
-        if proxy is not None and proxy.nearest.shape[0] != V.shape[0]:
-            raise ValueError("the cached proxy is for another vertex count")
-        if a["D_vertices"].shape[0] != (V.shape[0] if proxy is None else 0):
+        if a["D_vertices"].shape[0] != (V.shape[0] if shape.proxy is None else 0):
             raise ValueError("the cached distances are for another vertex count")
         dist = distance_from_arrays(
             distance, {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")},
-            surface=(Sn, SF))
+            surface=shape.surface)
         return Precomputation(
-            frame=frame, Vn=Vn, F=F, grid=InteriorGrid.from_arrays(a),
-            spheres=Spheres(a["sphere_centers"], a["sphere_radii"]), centers=a["centers"],
-            distance=dist, D_plus=a["D_plus"].astype(np.float64),
+            frame=shape.frame, Vn=shape.Vn, F=F, grid=shape.grid, spheres=shape.spheres,
+            centers=shape.centers, distance=dist, D_plus=a["D_plus"].astype(np.float64),
             D_minus=a["D_minus"].astype(np.float64),
-            D_vertices=a["D_vertices"].astype(np.float32, copy=False), proxy=proxy, cache_hit=True,
-            support_V=None if support is None else Sn, support_F=None if support is None else SF)
+            D_vertices=a["D_vertices"].astype(np.float32, copy=False), proxy=shape.proxy,
+            cache_hit=True, support_V=shape.support_V, support_F=shape.support_F)
 
 
 def uses_proxy(n_vertices, params):
@@ -154,7 +220,8 @@ def uses_proxy(n_vertices, params):
 
 
 def precompute(V, F, params, progress=None, density=None, support=None):
-    """Fill the shape with spheres, sample the centres and compute the interior distances.
+    """Fill the shape with spheres, sample the centres and compute the interior distances:
+    :func:`precompute_shape`, then :func:`precompute_distances`.
 
     Parameters
     ----------
@@ -175,28 +242,37 @@ def precompute(V, F, params, progress=None, density=None, support=None):
     Precomputation
     """
     progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
+    with shared_trees():  # every geometric step asks the same surface: its trees built once
+        shape = precompute_shape(V, F, params, progress, density, support)
+        return precompute_distances(shape, params, progress)
+
+
+def precompute_shape(V, F, params, progress=None, density=None, support=None):
+    """The stages no distance method changes: the voxel interior, the spheres, the centres and
+    the display proxy (arguments as :func:`precompute`). Returns :class:`ShapeStage`."""
+    progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
     p = params
     clock = time.perf_counter
     timings = {}
     frame = shape_frame(V)
     Vn = frame.to_unit(V)
     Sn, SF = (Vn, F) if support is None else (frame.to_unit(support[0]), support[1])
+    with shared_trees():
+        t = clock()
+        progress.report("volume", 0.0)
+        grid = voxelize_interior(Sn, SF, resolution=p.grid_resolution,
+                                 no_volume=frame.rotation is not None)
+        timings["volume"] = clock() - t
 
-    t = clock()
-    progress.report("volume", 0.0)
-    grid = voxelize_interior(Sn, SF, resolution=p.grid_resolution,
-                             no_volume=frame.rotation is not None)
-    timings["volume"] = clock() - t
-
-    t = clock()
-    progress.report("spheres", 0.0)
-    spheres = fill_spheres(grid, Sn, SF, method=p.sphere_method, radius_factor=p.radius_factor,
-                           max_overlap=p.max_overlap, min_radius=p.min_sphere_radius,
-                           max_spheres=p.max_spheres, coverage=p.sphere_coverage, seed=p.seed,
-                           min_spheres=p.min_spheres)
-    if frame.rotation is not None:
-        spheres = symmetric_spheres(spheres)
-    timings["spheres"] = clock() - t
+        t = clock()
+        progress.report("spheres", 0.0)
+        spheres = fill_spheres(grid, Sn, SF, method=p.sphere_method, radius_factor=p.radius_factor,
+                               max_overlap=p.max_overlap, min_radius=p.min_sphere_radius,
+                               max_spheres=p.max_spheres, coverage=p.sphere_coverage, seed=p.seed,
+                               min_spheres=p.min_spheres)
+        if frame.rotation is not None:
+            spheres = symmetric_spheres(spheres)
+        timings["spheres"] = clock() - t
 
     t = clock()
     progress.report("centers", 0.0)
@@ -206,34 +282,49 @@ def precompute(V, F, params, progress=None, density=None, support=None):
         centers = sample_centers(Vn, F, p.n_centers, p.sampling, density=density, seed=p.seed,
                                  max_candidates=FPS_CANDIDATES)
     timings["centers"] = clock() - t
-
-    t = clock()
-    progress.report("distances", 0.0)
-    distance = make_interior_distance(p.distance, Sn, SF, centers, grid=grid,
-                                      progress=progress.sub("distances"), spheres=spheres)
-    plus, minus = structure_points(spheres.centers, spheres.radii)
-    # One evaluation for both ends of every diameter (and below, for the vertices in chunks):
-    # a grid method's sampling near slits builds a winding-number tree per call.
-    D_ends = distance(np.vstack([plus.reshape(-1, 3), minus.reshape(-1, 3)]))
-    half = plus.shape[0] * 3
-    D_plus, D_minus = (D.reshape(-1, 3, D.shape[1]).astype(np.float32).astype(np.float64)
-                       for D in (D_ends[:half], D_ends[half:]))
     proxy = None
     if uses_proxy(Vn.shape[0], p):
+        t = clock()
         if F.size:
             proxy = build_proxy(Vn, vertex_normals(Vn, F), p.proxy_size, F)
         else:  # points: the nearest proxy, whatever side
             proxy = build_proxy(Vn, np.zeros_like(Vn), p.proxy_size)
-    n_rows = Vn.shape[0] if proxy is None else 0
-    D_vertices = np.empty((n_rows, centers.shape[0]), dtype=np.float32)
-    for s in range(0, n_rows, CHUNK):
-        D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK])
-    timings["distances"] = clock() - t
-    return Precomputation(frame=frame, Vn=Vn, F=F, grid=grid, spheres=spheres, centers=centers,
-                          distance=distance, D_plus=D_plus, D_minus=D_minus,
-                          D_vertices=D_vertices, proxy=proxy, timings=timings,
-                          support_V=None if support is None else Sn,
-                          support_F=None if support is None else SF)
+        timings["proxy"] = clock() - t
+    return ShapeStage(frame=frame, Vn=Vn, F=F, grid=grid, spheres=spheres, centers=centers,
+                      proxy=proxy, timings=timings,
+                      support_V=None if support is None else Sn,
+                      support_F=None if support is None else SF)
+
+
+def precompute_distances(shape, params, progress=None):
+    """The interior distances of ``params.distance`` from the centres of ``shape``
+    (:class:`ShapeStage`) to the spheres' diameters' ends and to every vertex. Returns
+    :class:`Precomputation`."""
+    progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
+    Sn, SF = shape.surface
+    spheres, centers, Vn = shape.spheres, shape.centers, shape.Vn
+    timings = dict(shape.timings)
+    t = time.perf_counter()
+    progress.report("distances", 0.0)
+    with shared_trees():
+        distance = make_interior_distance(params.distance, Sn, SF, centers, grid=shape.grid,
+                                          progress=progress.sub("distances"), spheres=spheres)
+        plus, minus = structure_points(spheres.centers, spheres.radii)
+        # One evaluation for both ends of every diameter (and below, for the vertices in
+        # chunks): the fewer calls, the fewer Python-level passes over the grid.
+        D_ends = distance(np.vstack([plus.reshape(-1, 3), minus.reshape(-1, 3)]))
+        half = plus.shape[0] * 3
+        D_plus, D_minus = (D.reshape(-1, 3, D.shape[1]).astype(np.float32).astype(np.float64)
+                           for D in (D_ends[:half], D_ends[half:]))
+        n_rows = Vn.shape[0] if shape.proxy is None else 0
+        D_vertices = np.empty((n_rows, centers.shape[0]), dtype=np.float32)
+        for s in range(0, n_rows, CHUNK):
+            D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK])
+    timings["distances"] = time.perf_counter() - t
+    return Precomputation(frame=shape.frame, Vn=Vn, F=shape.F, grid=shape.grid, spheres=spheres,
+                          centers=centers, distance=distance, D_plus=D_plus, D_minus=D_minus,
+                          D_vertices=D_vertices, proxy=shape.proxy, timings=timings,
+                          support_V=shape.support_V, support_F=shape.support_F)
 
 
 def precompute_key(V, F, params, density=None, support=None):
@@ -250,6 +341,14 @@ def precompute_key(V, F, params, density=None, support=None):
     if shape_frame(V).rotation is not None:
         settings["flat"] = 1  # the flat shape's frame and spheres on its plane
     return cache_key(V, F, settings)
+
+
+def shape_key(V, F, params, density=None, support=None):
+    """The cache key of :func:`precompute_shape`'s result: :func:`precompute_key` without the
+    distance method, which it does not depend on."""
+    from dataclasses import replace
+
+    return precompute_key(V, F, replace(params, distance="(shape stage)"), density, support)
 
 
 def precompute_cached(V, F, params, progress=None, density=None, cache=True, support=None):
@@ -284,7 +383,21 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
             return pre
         except (KeyError, ValueError, IndexError):
             pass  # an entry of another layout: computed again and replaced
-    pre = precompute(V, F, params, progress, density, support)
+    shape = None
+    t = time.perf_counter()
+    skey = shape_key(V, F, params, density, support)
+    arrays = load_entry(skey, folder)
+    if arrays is not None:
+        try:
+            shape = ShapeStage.from_arrays(arrays, V, F, support)
+            shape.timings = {"shape_cache_load": time.perf_counter() - t}
+        except (KeyError, ValueError, IndexError):
+            shape = None
+    with shared_trees():
+        if shape is None:
+            shape = precompute_shape(V, F, params, progress, density, support)
+            save_entry(skey, shape.to_arrays(), folder)
+        pre = precompute_distances(shape, params, progress)
     t = time.perf_counter()
     save_entry(key, pre.to_arrays(), folder)
     pre.timings["cache_save"] = time.perf_counter() - t

@@ -31,6 +31,7 @@ import numpy as np
 from scipy import ndimage
 
 from .errors import IRBFError
+from .surface_queries import nearest_points, shared_trees, winding_numbers
 from .volume import InteriorGrid, unsigned_distance, winding_number_inside
 
 SPHERE_METHODS = ("packing", "skeleton")
@@ -223,17 +224,18 @@ def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
     nearer than its radius (or the separation angle says noise). Balls whose centre ends outside
     the shape (through a hole) are dropped.
     """
-    import igl
+    with shared_trees():  # one nearest-point tree for every shrinking step
+        return _medial_samples(V, F, count, seed)
 
+
+def _medial_samples(V, F, count, seed):
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
     P, N = surface_samples(V, F, count, seed)
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
     eps = 1e-5 * diag
-    w = igl.fast_winding_number(V, F, np.vstack([P - eps * N, P + eps * N]))
+    w = winding_numbers(V, F, np.vstack([P - eps * N, P + eps * N]))
     inward = np.where((np.abs(w[:len(P)]) >= np.abs(w[len(P):]))[:, None], -N, N)
-    tree = igl.AABB()
-    tree.init(V, F)
     start = 0.5 * diag
     r = np.full(P.shape[0], start)
     touch = P.copy()
@@ -243,7 +245,7 @@ def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
         if active.size == 0:
             break
         c = P[active] + r[active, None] * inward[active]
-        d2, q = _nearest(tree, V, F, c, r[active], MERGE_TOLERANCE)
+        d2, q = _nearest(V, F, c, r[active], MERGE_TOLERANCE)
         converged = np.sqrt(d2) >= r[active] * (1.0 - 1e-3)
         pq = q - P[active]
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -259,14 +261,14 @@ def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
         touch[active[go]] = q[go]
         active = active[go]
     C = P + r[:, None] * inward
-    d2, _ = _nearest(tree, V, F, C, r, MERGE_TOLERANCE)
+    d2, _ = _nearest(V, F, C, r, MERGE_TOLERANCE)
     valid = (r < start) & winding_number_inside(V, F, C)
     radii = np.where(valid, np.minimum(r, np.sqrt(d2)), 0.0)
     return MedialSamples(points=P, centers=C, radii=radii,
                          thickness=local_thickness(P, C, radii, touch))
 
 
-def _nearest(tree, V, F, points, radii, tolerance):
+def _nearest(V, F, points, radii, tolerance):
     """Squared distances (k,) and nearest surface points (k, 3) of ball centres ``points``
     with radii ``radii`` (k,), one query per cell of about ``tolerance`` times the radius: the
     balls of a round part all shrink towards its centre, and each query from there visits
@@ -276,7 +278,7 @@ def _nearest(tree, V, F, points, radii, tolerance):
     scale = tolerance * np.exp2(np.floor(np.log2(np.maximum(radii, 1e-300))))
     key = np.column_stack([np.floor(points / scale[:, None]), np.log2(scale)]).astype(np.int64)
     _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    d2, _, q = tree.squared_distance(V, F, points[first])
+    d2, _, q = nearest_points(V, F, points[first])
     inverse = inverse.reshape(-1)
     shared = np.flatnonzero(first[inverse] != np.arange(points.shape[0]))
     d2, q = d2[inverse], q[inverse]

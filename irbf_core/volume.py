@@ -85,24 +85,17 @@ def winding_number_inside(V, F, Q, threshold=0.5):
         ``|w| > threshold``; the absolute value makes inverted meshes work too. A threshold
         above 0.5 also rejects points on the surface itself (where ``w`` is 1/2).
     """
-    import igl
+    from .surface_queries import winding_numbers
 
-    w = igl.fast_winding_number(np.ascontiguousarray(V, dtype=np.float64),
-                                np.ascontiguousarray(F, dtype=np.int64),
-                                np.ascontiguousarray(Q, dtype=np.float64))
-    return np.abs(w) > threshold
+    return np.abs(winding_numbers(V, F, Q)) > threshold
 
 
 def unsigned_distance(V, F, Q, upper_bound=np.inf):
     """Distance (q,) from points Q (q, 3) to the surface (V, F); capped at ``upper_bound``."""
-    import igl
+    from .surface_queries import nearest_points
 
-    S, _, _, _ = igl.signed_distance(np.ascontiguousarray(Q, dtype=np.float64),
-                                     np.ascontiguousarray(V, dtype=np.float64),
-                                     np.ascontiguousarray(F, dtype=np.int64),
-                                     sign_type=igl.SIGNED_DISTANCE_TYPE_UNSIGNED,
-                                     upper_bound=float(upper_bound))
-    return np.minimum(np.abs(S), upper_bound)
+    d2, _, _ = nearest_points(V, F, Q)
+    return np.minimum(np.sqrt(d2), upper_bound)
 
 
 def surface_area(V, F):

@@ -1,10 +1,12 @@
-"""The on-disk cache: hits give the same deformer, bad entries are rebuilt, it can be bypassed."""
+"""The on-disk cache: hits give the same deformer, bad entries are rebuilt, it can be bypassed,
+and a second distance method of one shape reuses its spheres and centres."""
 import numpy as np
 import pytest
 from conftest import capsule, end_handles
 
 from irbf_core import Cancelled, Deformer, Handle, IRBFParams
 from irbf_core.cache import cache_key, load_entry
+from irbf_core.precompute import precompute, precompute_key, shape_key
 
 PARAMS = IRBFParams(n_centers=40, grid_resolution=32, distance="fmm")
 
@@ -23,10 +25,10 @@ def posed(d, V):
     return d.vertices()
 
 
-def entry_path(folder):
-    files = list(folder.glob("*.npz"))
-    assert len(files) == 1
-    return files[0]
+def entry_path(folder, V, F, key=precompute_key):
+    path = folder / f"{key(V, F, PARAMS)}.npz"
+    assert path.exists()
+    return path
 
 
 def test_second_open_hits_and_gives_the_same_result(tmp_path, mesh):
@@ -45,7 +47,7 @@ def test_second_open_hits_and_gives_the_same_result(tmp_path, mesh):
 def test_bad_entries_are_detected_and_rebuilt(tmp_path, mesh, damage):
     V, F = mesh
     Deformer(V, F, PARAMS, cache=tmp_path)
-    path = entry_path(tmp_path)
+    path = entry_path(tmp_path, V, F)
     if damage == "truncate":
         path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     elif damage == "foreign":
@@ -152,3 +154,31 @@ def test_an_fmm_entry_is_not_a_euclidean_one(tmp_path):
     assert not fmm.cache_hit and fmm.distance.name == "fmm"
     P = V[::50]
     assert not np.allclose(fmm.distance(P), euclid.distance(P))
+
+
+def test_a_second_method_reuses_the_shape_stage(tmp_path, mesh):
+    # The grid, spheres and centres do not depend on the distance: a second method of the
+    # same shape computes only its distances, and gets what a computation from scratch gets.
+    V, F = mesh
+    Deformer(V, F, IRBFParams(**{**PARAMS.to_dict(), "distance": "euclidean"}), cache=tmp_path)
+    assert entry_path(tmp_path, V, F, shape_key).exists()
+    second = Deformer(V, F, PARAMS, cache=tmp_path)
+    assert not second.cache_hit
+    assert "shape_cache_load" in second.timings and "spheres" not in second.timings
+    fresh = precompute(V, F, PARAMS)
+    for name in ("sphere_centers", "sphere_radii", "centers", "D_vertices", "D_plus", "D_minus"):
+        assert np.array_equal(second.pre.to_arrays()[name], fresh.to_arrays()[name]), name
+
+
+@pytest.mark.parametrize("damage", ["truncate", "foreign"])
+def test_a_bad_shape_entry_is_computed_again(tmp_path, mesh, damage):
+    V, F = mesh
+    Deformer(V, F, IRBFParams(**{**PARAMS.to_dict(), "distance": "euclidean"}), cache=tmp_path)
+    path = entry_path(tmp_path, V, F, shape_key)
+    if damage == "truncate":
+        path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    else:
+        np.savez(path, centers=np.zeros((3, 3)))
+    d = Deformer(V, F, PARAMS, cache=tmp_path)
+    assert "spheres" in d.timings and "shape_cache_load" not in d.timings
+    assert np.array_equal(d.pre.D_vertices, precompute(V, F, PARAMS).D_vertices)

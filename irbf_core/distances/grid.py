@@ -413,22 +413,18 @@ def segments_clear(V, F, A, B, chunk=500_000):
     along a segment can step over a slit). Each segment is cast twice, with two slightly
     different directions, so that a ray through a mesh edge, which can miss both triangles,
     does not pass for clear."""
-    import igl
+    from ..surface_queries import first_hits
 
     out = np.ones(A.shape[0], dtype=bool)
     if A.shape[0] == 0:
         return out
-    tree = igl.AABB()
-    V = np.ascontiguousarray(V, dtype=np.float64)
-    F = np.ascontiguousarray(F, dtype=np.int64)
-    tree.init(V, F)
     jitter = 1e-7 * float(np.linalg.norm(np.ptp(V, axis=0)))
     for s in range(0, A.shape[0], chunk):
         a, b = A[s:s + chunk], B[s:s + chunk]
         for sign in (1.0, -1.0):
             shift = sign * jitter * np.array([0.5773, -0.3162, 0.7529])
             d = b + shift - a
-            face, t, _ = tree.intersect_ray_first(V, F, np.ascontiguousarray(a), np.ascontiguousarray(d))
+            face, t = first_hits(V, F, a, d)
             out[s:s + chunk] &= (face < 0) | (t >= 1.0 - 1e-6)  # a hit at the end: B on the surface
     return out
 

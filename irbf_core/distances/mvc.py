@@ -202,8 +202,7 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     grazes a mesh edge can miss both triangles). Segments along the surface (winding number
     1/2) count as inside.
     """
-    import igl
-
+    from ..surface_queries import winding_numbers
     from .grid import segments_clear
 
     V = np.ascontiguousarray(V, dtype=np.float64)
@@ -222,7 +221,7 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
         for t in ts:
             if alive.size == 0:
                 break
-            w = igl.fast_winding_number(V, F, a[alive] + t * d[alive])
+            w = winding_numbers(V, F, a[alive] + t * d[alive])
             alive = alive[np.abs(w) > inside_threshold]
         out[s + alive] = True
     return out
@@ -244,9 +243,9 @@ def centre_visibility(centers, BV, BF):
     """(m, nb) bool: which boundary vertices each centre sees. A centre lies on the shape's
     surface, a little off the reduced boundary; it looks from its nearest point on the reduced
     boundary."""
-    import igl
+    from ..surface_queries import nearest_points
 
-    _, _, foot = igl.point_mesh_squared_distance(np.asarray(centers, dtype=np.float64), BV, BF)
+    _, _, foot = nearest_points(BV, BF, centers)
     m, nb = centers.shape[0], BV.shape[0]
     I = np.repeat(np.arange(m), nb)
     J = np.tile(np.arange(nb), m)
@@ -281,8 +280,10 @@ def boundary_detour_at(P, BV, BF, detours, part_of_vertex, part_of_point, chunk=
     """
     import igl
 
+    from ..surface_queries import nearest_points, winding_numbers
+
     part_of_face = part_of_vertex[BF[:, 0]]
-    outside = np.abs(igl.fast_winding_number(BV, BF, P)) < 0.5
+    outside = np.abs(winding_numbers(BV, BF, P)) < 0.5
     out = np.empty((P.shape[0], detours.shape[1]))
     inside = np.flatnonzero(~outside)
     for s in range(0, inside.size, chunk):
@@ -290,7 +291,7 @@ def boundary_detour_at(P, BV, BF, detours, part_of_vertex, part_of_point, chunk=
         out[rows] = mvc_weights(P[rows], BV, BF, part_of_point[rows], part_of_face) @ detours
     rows = np.flatnonzero(outside)
     if rows.size:
-        _, face, Q = igl.point_mesh_squared_distance(P[rows], BV, BF)
+        _, face, Q = nearest_points(BV, BF, P[rows])
         T = BV[BF[face]]
         bary = igl.barycentric_coordinates(Q, T[:, 0].copy(), T[:, 1].copy(), T[:, 2].copy())
         out[rows] = np.einsum("pk,pkm->pm", bary, detours[BF[face]])
