@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .display import QuantizedRows, quantize_rows
@@ -59,16 +60,40 @@ def normalized_rbf(D, h, dtype=np.float64, kernel="gaussian"):
     underflow) falls back to its nearest centres, so the normalisation is always defined.
     ``dtype=float32`` halves the memory of a large evaluation matrix.
     """
-    D = np.asarray(D, dtype=np.float64)
     if kernel == "gaussian":
-        # Shift by the nearest centre before exponentiating: exp(-(d^2 - d_min^2) / h^2) has
-        # the same normalised rows and never underflows for the nearest centre.
-        D2 = D * D
-        Phi = np.exp(-(D2 - D2.min(axis=1, keepdims=True)) / (h * h))
-    else:
-        Phi = rbf_kernel(D, h, kernel)
+        D = np.asarray(D)
+        if D.dtype not in (np.float32, np.float64):
+            D = D.astype(np.float64)
+        Phi = np.empty(D.shape, dtype=np.float64)
+        if D.size:
+            _normalized_gaussian(D.reshape(-1, D.shape[-1]), float(h) * float(h),
+                                 Phi.reshape(-1, D.shape[-1]))
+        return Phi.astype(dtype, copy=False)
+    Phi = rbf_kernel(np.asarray(D, dtype=np.float64), h, kernel)
     Phi /= Phi.sum(axis=1, keepdims=True)
     return Phi.astype(dtype, copy=False)
+
+
+@numba.njit(cache=True, error_model="numpy", nogil=True)
+def _normalized_gaussian(D, hh, out):
+    """Rows of ``exp(-(d^2 - d_min^2) / hh)`` divided by their sum, one pass per row (numpy
+    takes seven over the whole array). The shift by the nearest centre gives the same
+    normalised rows and never underflows for the nearest centre."""
+    n, m = D.shape
+    for i in range(n):
+        low = np.inf
+        for j in range(m):
+            d = np.float64(D[i, j])
+            if d * d < low:
+                low = d * d
+        total = 0.0
+        for j in range(m):
+            d = np.float64(D[i, j])
+            e = np.exp(-(d * d - low) / hh)
+            out[i, j] = e
+            total += e
+        for j in range(m):
+            out[i, j] /= total
 
 
 def irbf_basis(points, D, h, kernel="gaussian"):
@@ -241,8 +266,11 @@ def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536):
     n = points.shape[0]
     chunks = [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)]
 
+    # One chunk (up to 65,536 points) is computed once and serves the Gram matrix and the rows.
+    single = normalized_rbf(D_points, h, kernel=kernel) if len(chunks) == 1 else None
+
     def phi_points(c):
-        return normalized_rbf(D_points[c], h, kernel=kernel)
+        return single if single is not None else normalized_rbf(D_points[c], h, kernel=kernel)
 
     # The vertex block (on a proxy, the proxies stand for the vertices) streams in chunks:
     # no (n, m) float64 array.

@@ -22,7 +22,8 @@ from dataclasses import replace
 
 import numpy as np
 
-from .basis import AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients
+from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients,
+                    normalized_rbf)
 from .display import quantize_rows, quantized_positions
 from .errors import IRBFError
 from .handles import check_handles
@@ -509,4 +510,6 @@ def warm_kernels():
     display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),
                       np.zeros((2, 3)))
     quantized_positions(quantize_rows(np.ones((6, 4), np.float32)), np.zeros((6, 3)))
+    for dtype in (np.float32, np.float64):  # a new handle set's rows, from either precision
+        normalized_rbf(np.ones((2, 3), dtype), 0.2)
     return time.perf_counter() - t
