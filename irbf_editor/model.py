@@ -41,6 +41,9 @@ ITERATIONS_PER_FRAME = 10
 SETTLE_FRAMES = 30
 #: Seconds between autosaves of a changed session.
 AUTOSAVE_SECONDS = 30.0
+#: Memory that Deformers of warmed methods may take when loaded ahead of a switch (about 1.5 kB
+#: per vertex each with 150 centres: 65 MB on the armadillo).
+PRELOAD_BYTES = 1_000_000_000
 #: Parameters that only change the solve (the rest of IRBFParams needs a precomputation).
 SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "weight_power", "constraint_weight",
               "constraint_mode", "iterations")
@@ -243,6 +246,10 @@ class EditorModel:
             self.precomputer.cancel("main")
             self._install(self._deformers[key], key)
             return
+        preload = self.precomputer.running("preload")
+        if preload is not None and preload.key == key:
+            return  # already loading in the thread: poll installs it
+        self.precomputer.cancel("preload")
         params = replace(self.doc.params)
         self.precomputer.start("main", key, self.V, self.F, params, self._density_for(params),
                                self.cache, support=self.object.support)
@@ -255,12 +262,16 @@ class EditorModel:
             self._rebuild()
 
     def busy(self):
-        return self.precomputer.running("main") is not None
+        """Whether the document waits for a precomputation (of the method asked for)."""
+        if self.precomputer.running("main") is not None:
+            return True
+        preload = self.precomputer.running("preload")
+        return preload is not None and preload.key == self._target_key != self._deformer_key
 
     def background_work(self):
         """Whether a precomputation runs in this process's background thread (the view then
         gives it part of each frame)."""
-        return self.precomputer.any_running()
+        return self.precomputer.any_running(tags=("main", "compare")) or self.busy()
 
     def wait(self, timeout=None):
         """Block until the running precomputations finish (tests and scripts)."""
@@ -280,10 +291,39 @@ class EditorModel:
             if d is None:
                 continue
             self._keep(job.key, d)
-            if job.tag == "main" and job.key == self._target_key:
+            if job.tag in ("main", "preload") and job.key == self._target_key:
                 self._install(d, job.key)
             elif job.tag == "compare" and self.compare is not None and job.key == self._compare_key():
                 self._attach_compare(d)
+        self._preload_warmed()
+
+    def _preload_warmed(self):
+        """Load a method the warming process has put in the cache into memory while the thread
+        is idle, so that a switch to it installs at once (a load takes about a second on the
+        armadillo: the cache entry and the basis). One at a time, within PRELOAD_BYTES."""
+        if not self.background or self.deformer is None or self.precomputer.any_running() \
+                or self._settle > 0 or self.playing:  # never beside a drag or playback
+            return
+        if self._preload_bytes() * (len(self._deformers) + 1) > PRELOAD_BYTES:
+            return
+        for name in DISTANCE_METHODS:
+            params = replace(self.doc.params, distance=name)
+            key = precompute_key(params, self.doc.density)
+            if key in self._deformers or key == self._deformer_key or \
+                    self.warmer.status(key) != "ready":
+                continue
+            self.precomputer.start("preload", key, self.V, self.F, params,
+                                   self._density_for(params), self.cache,
+                                   support=self.object.support)
+            return
+
+    def _preload_bytes(self):
+        """Bytes of the arrays that grow with the mesh in the installed Deformer."""
+        d = self.deformer
+        arrays = [d.pre.D_vertices, getattr(d.basis, "display_T", None),
+                  getattr(d.basis, "proxy_T", None)]
+        codes = getattr(d.basis, "display_codes", None)
+        return sum(a.nbytes for a in arrays if a is not None) + (codes.nbytes if codes is not None else 0)
 
     def _keep(self, key, d):
         """Keep a Deformer in memory; drop those of other precomputation settings."""
@@ -333,9 +373,10 @@ class EditorModel:
         key = precompute_key(replace(self.doc.params, distance=name), self.doc.density)
         if key == self._deformer_key and key == self._target_key:
             return "in use"
-        job = self.precomputer.running("main")
-        if job is not None and job.key == key:
-            return "loading"
+        for tag in ("main", "preload"):
+            job = self.precomputer.running(tag)
+            if job is not None and job.key == key:
+                return "loading"
         if key in self._deformers:
             return "ready"
         return self.warmer.status(key)

@@ -6,8 +6,9 @@
   error; the model shows both in the panel. Without a background it runs jobs at once (tests,
   scripts).
 * :class:`Warmer`: the other distance methods precomputed ahead, into the on-disk cache, by
-  :func:`irbf_core.warm_cache` in one separate low-priority process (``os.nice``, "spawn"
-  start), so that switching to a ready method is a cache hit. Pending jobs are cancelled when
+  :func:`irbf_core.warm_cache` in separate low-priority processes (``os.nice``, "spawn"
+  start; :data:`WARM_PROCESSES`), so that switching to a ready method is a cache hit (the
+  editor's model then loads it into memory while it is idle). Pending jobs are cancelled when
   the mesh or a precomputation parameter changes.
 """
 from __future__ import annotations
@@ -20,8 +21,10 @@ from dataclasses import dataclass, field
 
 log = logging.getLogger("irbf_editor")
 
-#: Niceness of the warming process (higher is lower priority).
+#: Niceness of the warming processes (higher is lower priority).
 WARM_NICENESS = 10
+#: Warming processes: one per core up to two (scikit-fmm and the heat solves use one core each).
+WARM_PROCESSES = max(1, min(2, os.cpu_count() or 1))
 
 
 def _message(exc):
@@ -137,9 +140,11 @@ class Precomputer:
                 return job
         return None
 
-    def any_running(self):
-        """Whether a job is queued or running in the background thread."""
-        return self._executor is not None and any(not j.future.done() for j in self._jobs)
+    def any_running(self, tags=None):
+        """Whether a job (of one of ``tags``, when given) is queued or running in the
+        background thread."""
+        return self._executor is not None and any(
+            not j.future.done() and (tags is None or j.tag in tags) for j in self._jobs)
 
     def finished(self):
         """Jobs that ended since the last call (done or cancelled), oldest first."""
@@ -190,7 +195,7 @@ def _warm(V, F, params_dict, density, cache, support=None):
 
 
 class Warmer:
-    """Precomputes other distance methods into the on-disk cache in a low-priority process.
+    """Precomputes other distance methods into the on-disk cache in low-priority processes.
 
     Parameters
     ----------
@@ -213,7 +218,7 @@ class Warmer:
             import multiprocessing
 
             self._executor = ProcessPoolExecutor(
-                max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                max_workers=WARM_PROCESSES, mp_context=multiprocessing.get_context("spawn"),
                 initializer=_lower_priority, initargs=(self.niceness,))
         return self._executor
 

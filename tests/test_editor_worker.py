@@ -10,7 +10,7 @@ from irbf_core import IRBFParams, save_mesh
 from irbf_core.shapes import tuning_fork
 from irbf_editor import EditorModel
 from irbf_editor.document import precompute_key
-from irbf_editor.worker import Precomputer, Warmer
+from irbf_editor.worker import WARM_PROCESSES, Precomputer, Warmer
 
 
 @pytest.fixture(scope="module")
@@ -71,9 +71,10 @@ def test_other_methods_warm_in_a_niced_process_and_switching_keeps_the_pose(fork
     while time.time() < deadline and m.method_status("fmm") != "ready":
         time.sleep(0.5)
     assert m.method_status("fmm") == "ready", m.method_status("fmm")
-    pids = list(m.warmer._executor._processes)  # it has run a job: its initializer ran
-    assert len(pids) == 1
-    assert os.getpriority(os.PRIO_PROCESS, pids[0]) >= os.getpriority(os.PRIO_PROCESS, 0) + 10
+    pids = list(m.warmer._executor._processes)  # they have run jobs: their initializer ran
+    assert 1 <= len(pids) <= WARM_PROCESSES
+    for pid in pids:
+        assert os.getpriority(os.PRIO_PROCESS, pid) >= os.getpriority(os.PRIO_PROCESS, 0) + 10
     m.set_distance("fmm")
     m.wait(120)  # a cache hit, in the thread
     assert m.deformer.params.distance == "fmm" and m.deformer.cache_hit
@@ -82,6 +83,18 @@ def test_other_methods_warm_in_a_niced_process_and_switching_keeps_the_pose(fork
     assert np.allclose(m.posed[tip], before[tip], atol=0.01)
     m.set_distance("euclidean")  # kept in memory: at once, no job
     assert m.deformer is first and not m.busy()
+    # Once idle, the thread loads what the warming processes cached: a switch is then at once.
+    heat = precompute_key(IRBFParams(n_centers=60, distance="heat"))
+    deadline = time.time() + 300
+    while time.time() < deadline and heat not in m._deformers:
+        m.step()
+        m.poll()
+        time.sleep(0.05)
+    assert heat in m._deformers, m.method_status("heat")
+    m.set_distance("heat")
+    assert m.deformer.params.distance == "heat" and not m.busy()
+    m.step()
+    assert np.allclose(m.posed[tip], before[tip], atol=0.01)
     m.shutdown()
 
 
@@ -89,13 +102,13 @@ def test_pending_warm_jobs_are_cancelled(fork, tmp_path):
     V, F = fork
     w = Warmer(cache=tmp_path / "cache", enabled=True)
     keys = []
-    for n in (30, 31, 32, 33):
+    for n in range(30, 30 + 2 * WARM_PROCESSES + 3):
         params = IRBFParams(n_centers=n, distance="fmm")
         keys.append(precompute_key(params))
         w.schedule(keys[-1], V, F, params)
     w.cancel_pending()
-    # At most the running job and the one already handed to the process remain.
-    assert sum(w.status(k) != "" for k in keys) <= 2
+    # At most the running jobs and those already handed to the processes remain.
+    assert sum(w.status(k) != "" for k in keys) <= 2 * WARM_PROCESSES + 1
     assert w.status(keys[-1]) == ""
     w.shutdown()
     assert w.status(keys[0]) == ""
