@@ -12,7 +12,8 @@ changes (a vertex more in the handle): that frame also refactors. Reported: the 
 worst frame, the first frame after a new handle set (median and worst), the very first frame
 after opening, and one iteration of libigl's ARAP (``igl.arap_solve`` with ``max_iter = 1``) on
 the same mesh and constraints. ``--busy N`` runs N busy neighbour processes for the whole
-measurement: a Python loop (one core each), or numpy matrix products (``blas``: BLAS threads).
+measurement: a Python loop (one core each), or numpy matrix products (``blas``: BLAS threads);
+``--busy-niceness 10`` runs them at the priority of the editor's warming processes.
 """
 from __future__ import annotations
 
@@ -28,12 +29,13 @@ BUSY_PYTHON = "x = 0\nwhile True:\n    x = (x * 31 + 7) % 1000003\n"
 BUSY_BLAS = "import numpy as np\na = np.random.rand(600, 600)\nwhile True:\n    a = a @ a\n    a /= np.abs(a).max()\n"
 
 
-def busy_neighbours(count, kind):
+def busy_neighbours(count, kind, niceness=0):
     import subprocess
     import sys
 
     code = BUSY_BLAS if kind == "blas" else BUSY_PYTHON
-    return [subprocess.Popen([sys.executable, "-c", code]) for _ in range(count)]
+    nice = (lambda: os.nice(niceness)) if niceness else None
+    return [subprocess.Popen([sys.executable, "-c", code], preexec_fn=nice) for _ in range(count)]
 
 
 def arap_iteration(V, F, handles, repeat=5):
@@ -63,6 +65,8 @@ def main():
     ap.add_argument("--distance", default="euclidean")
     ap.add_argument("--busy", type=int, default=0, help="busy neighbour processes")
     ap.add_argument("--busy-kind", choices=["python", "blas"], default="python")
+    ap.add_argument("--busy-niceness", type=int, default=0,
+                    help="niceness of the neighbours (10: as the editor's warming processes)")
     args = ap.parse_args()
     require_data()
     V, F = load_mesh(DATA / "meshes" / args.mesh)
@@ -73,7 +77,7 @@ def main():
     lo, hi = np.quantile(V[:, axis], [0.03, 0.97])
     anchor, tip = np.flatnonzero(V[:, axis] <= lo), np.flatnonzero(V[:, axis] >= hi)
     diag = float(np.linalg.norm(np.ptp(V, axis=0)))
-    others = busy_neighbours(args.busy, args.busy_kind)
+    others = busy_neighbours(args.busy, args.busy_kind, args.busy_niceness)
     try:
         time.sleep(0.5 if others else 0.0)
 
@@ -106,7 +110,8 @@ def main():
             p.kill()
     frames, refactor = 1e3 * np.array(frames), 1e3 * np.array(refactor)
     print(f"{args.mesh} ({V.shape[0]} vertices), {args.distance}, {len(d.spheres)} spheres, "
-          f"{args.iterations} iterations per frame, {args.busy} busy {args.busy_kind} neighbour(s), "
+          f"{args.iterations} iterations per frame, {args.busy} busy {args.busy_kind} neighbour(s) "
+          f"at niceness {args.busy_niceness}, "
           f"{os.cpu_count()} cores")
     print(f"{'median frame':>14s} {'worst frame':>12s} {'new set median':>15s} {'new set worst':>14s} "
           f"{'first frame':>12s} {'ARAP it':>8s} {'median / ARAP':>14s}")
