@@ -320,8 +320,10 @@ class EditorModel:
     def _preload_bytes(self):
         """Bytes of the arrays that grow with the mesh in the installed Deformer."""
         d = self.deformer
-        arrays = [d.pre.D_vertices, getattr(d.basis, "display_T", None),
-                  getattr(d.basis, "proxy_T", None)]
+        proxy = d.pre.proxy
+        arrays = [d.pre.Vn, d.pre.D_vertices, getattr(d.basis, "display_T", None),
+                  getattr(d.basis, "proxy_T", None), None if proxy is None else proxy.nearest,
+                  None if proxy is None else proxy.offsets]
         codes = getattr(d.basis, "display_codes", None)
         return sum(a.nbytes for a in arrays if a is not None) + (codes.nbytes if codes is not None else 0)
 
