@@ -90,6 +90,37 @@ def winding_number_inside(V, F, Q, threshold=0.5):
     return np.abs(winding_numbers(V, F, Q)) > threshold
 
 
+def winding_number_inside_along(V, F, A, B, ts, threshold=0.5):
+    """Whether segments stay inside a mesh at sample points: ``(k,)`` bool, True where
+    :func:`winding_number_inside` holds at ``A + t (B - A)`` for every ``t`` of ``ts``.
+
+    The samples nearest the middle go first, and each is evaluated only for the segments that
+    passed those before it: the answer is the same as testing every sample, for a fraction of
+    the winding numbers where many segments leave the shape.
+
+    Parameters
+    ----------
+    A, B : (k, 3) float64 arrays
+        Segment ends.
+    ts : sequence of float
+        Sample positions along each segment, in [0, 1].
+    threshold : float
+        See :func:`winding_number_inside`.
+    """
+    A = np.asarray(A, dtype=np.float64).reshape(-1, 3)
+    B = np.asarray(B, dtype=np.float64).reshape(-1, 3)
+    ts = np.asarray(ts, dtype=np.float64).reshape(-1)
+    alive = np.arange(A.shape[0])
+    for t in ts[np.argsort(np.abs(ts - 0.5), kind="stable")]:
+        if alive.size == 0:
+            break
+        Q = A[alive] + t * (B[alive] - A[alive])
+        alive = alive[winding_number_inside(V, F, Q, threshold)]
+    out = np.zeros(A.shape[0], dtype=bool)
+    out[alive] = True
+    return out
+
+
 def unsigned_distance(V, F, Q, upper_bound=np.inf):
     """Distance (q,) from points Q (q, 3) to the surface (V, F); capped at ``upper_bound``."""
     from .surface_queries import nearest_points

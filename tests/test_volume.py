@@ -1,7 +1,7 @@
 import numpy as np
 import trimesh
 
-from irbf_core.volume import voxelize_interior, winding_number_inside
+from irbf_core.volume import voxelize_interior, winding_number_inside, winding_number_inside_along
 
 
 def test_inside_works_for_inverted_and_holed_meshes():
@@ -24,3 +24,20 @@ def test_grid_interior_volume_and_shell():
     top = sheet.faces[np.all(sheet.vertices[sheet.faces][:, :, 2] > 0, axis=1)]
     grid = voxelize_interior(np.asarray(sheet.vertices), top, resolution=40)
     assert grid.is_shell and grid.inside.sum() > 0
+
+
+def test_inside_along_segments_equals_every_sample_tested():
+    # A torus: segments between random points of its box leave it through the hole, its
+    # outside or not at all; the lazy test must give what testing every sample gives.
+    m = trimesh.creation.torus(major_radius=1.0, minor_radius=0.35)
+    V, F = np.asarray(m.vertices), np.asarray(m.faces)
+    rng = np.random.default_rng(2)
+    A = rng.uniform(-1.4, 1.4, (4000, 3)) * [1, 1, 0.3]
+    B = rng.uniform(-1.4, 1.4, (4000, 3)) * [1, 1, 0.3]
+    ts = (0.1, 0.25, 0.5, 0.75, 0.9)
+    for threshold in (0.5, 0.75):
+        every = np.stack([winding_number_inside(V, F, A + t * (B - A), threshold) for t in ts]).all(axis=0)
+        lazy = winding_number_inside_along(V, F, A, B, ts, threshold)
+        assert np.array_equal(lazy, every)
+        assert 0.05 < every.mean() < 0.95  # both kinds of segment are there
+    assert winding_number_inside_along(V, F, np.zeros((0, 3)), np.zeros((0, 3)), ts).shape == (0,)

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from ..volume import InteriorGrid, winding_number_inside
+from ..volume import InteriorGrid, winding_number_inside_along
 from .euclidean import pairwise_distances
 
 #: Distance given to points a centre cannot reach (another part of the shape), in unit-frame
@@ -100,8 +100,7 @@ def slit_barriers(grid: InteriorGrid, V, F, samples=3):
         return barrier
     # One winding-number call for all 13 directions: each call builds its own tree.
     a = grid.voxel_centers(ijk)
-    Q = (a[:, None, :] + ts[None, :, None] * (grid.spacing * offset)[:, None, :]).reshape(-1, 3)
-    crosses = ~winding_number_inside(V, F, Q).reshape(-1, samples).all(axis=1)
+    crosses = ~winding_number_inside_along(V, F, a, a + grid.spacing * offset, ts)
     hit, step = ijk[crosses], offset[crosses]
     barrier[tuple(hit.T)] = True
     barrier[tuple((hit + step).T)] = True
@@ -329,10 +328,7 @@ class VoxelDomain:
         (a segment lying in the surface, between a vertex and a voxel centre on the same
         face, is no path), and a ray along it crossing no triangle (:func:`_clear_from`)."""
         V, F = self.surface
-        ts = np.asarray(samples)
-        Q = P[:, None, :] + ts[None, :, None] * (C - P)[:, None, :]
-        reach = winding_number_inside(V, F, Q.reshape(-1, 3), threshold=0.75).reshape(
-            P.shape[0], ts.size).all(axis=1)
+        reach = winding_number_inside_along(V, F, P, C, samples, threshold=0.75)
         reach[reach] = _clear_from(V, F, P[reach], C[reach])
         return reach
 
@@ -764,9 +760,9 @@ def _sees(domain, centers, voxel_ids, samples):
     V, F = domain.surface
     P = domain.usable_centers()[voxel_ids]
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
-    Q = centers[:, None, None, :] + ts[None, None, :, None] * (P - centers[:, None, :])[:, :, None, :]
-    inside = winding_number_inside(V, F, Q.reshape(-1, 3)).reshape(voxel_ids.shape + (samples,))
-    return inside.all(axis=2)
+    A = np.broadcast_to(centers[:, None, :], P.shape)
+    return winding_number_inside_along(V, F, A.reshape(-1, 3), P.reshape(-1, 3), ts).reshape(
+        voxel_ids.shape)
 
 
 def visible_voxels(domain: VoxelDomain, centers, sources, step=0.5):
