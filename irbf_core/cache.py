@@ -71,6 +71,11 @@ def save_entry(key, arrays, folder=None):
         return None
 
 
+def has_entry(key, folder=None):
+    """Whether an entry is stored under ``key`` (not checked: :func:`load_entry` does that)."""
+    return ((Path(folder) if folder else cache_dir()) / f"{key}.npz").exists()
+
+
 def load_entry(key, folder=None):
     """The arrays stored under ``key``, or None when absent, unreadable, foreign or corrupt
     (a corrupt entry is deleted so it is rebuilt)."""

@@ -351,6 +351,16 @@ def shape_key(V, F, params, density=None, support=None):
     return precompute_key(V, F, replace(params, distance="(shape stage)"), density, support)
 
 
+def is_cached(V, F, params, density=None, cache=True, support=None):
+    """Whether :func:`precompute_cached` would find an entry for these arguments (the entry is
+    checked only when it is read)."""
+    from .cache import has_entry
+
+    if not cache:
+        return False
+    return has_entry(precompute_key(V, F, params, density, support), None if cache is True else cache)
+
+
 def precompute_cached(V, F, params, progress=None, density=None, cache=True, support=None):
     """:func:`precompute`, through the on-disk cache.
 

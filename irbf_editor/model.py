@@ -86,6 +86,7 @@ class EditorModel:
         self._deformer_key = None   # precompute key of the installed deformer
         self._target_key = None     # the key the document asks for
         self._deformers = {}        # key -> Deformer kept in memory (instant switches)
+        self._not_cached = set()    # warmed keys whose cache entry is missing: not preloaded
         self.selected_sphere = -1
         self.posed = None           # (n, 3) float32 displayed positions
         self.pose_version = 0       # bumps whenever ``posed`` changes
@@ -216,6 +217,7 @@ class EditorModel:
         self._stretch = None
         self.precomputer.cancel()
         self.warmer.forget()
+        self._not_cached = set()
         self.deformer = None
         self._deformer_key = self._target_key = None
         self._deformers = {}
@@ -301,8 +303,9 @@ class EditorModel:
         """Load a method the warming process has put in the cache into memory while the thread
         is idle, so that a switch to it installs at once (a load takes about a second on the
         armadillo: the cache entry and the basis). One at a time, within PRELOAD_BYTES."""
+        solving = bool(self.doc.handles) and self._settle > 0
         if not self.background or self.deformer is None or self.precomputer.any_running() \
-                or self._settle > 0 or self.playing:  # never beside a drag or playback
+                or solving or self.playing:  # never beside a drag or playback
             return
         if self._preload_bytes() * (len(self._deformers) + 1) > PRELOAD_BYTES:
             return
@@ -310,7 +313,15 @@ class EditorModel:
             params = replace(self.doc.params, distance=name)
             key = precompute_key(params, self.doc.density)
             if key in self._deformers or key == self._deformer_key or \
-                    self.warmer.status(key) != "ready":
+                    self.warmer.status(key) != "ready" or key in self._not_cached:
+                continue
+            from irbf_core.precompute import is_cached
+
+            if not is_cached(self.V, self.F, params, self._density_for(params), self.cache,
+                             self.object.support):
+                # warmed but not stored (a cache that cannot be written): loading would
+                # compute it all in this process, beside the window
+                self._not_cached.add(key)
                 continue
             self.precomputer.start("preload", key, self.V, self.F, params,
                                    self._density_for(params), self.cache,

@@ -112,3 +112,22 @@ def test_pending_warm_jobs_are_cancelled(fork, tmp_path):
     assert w.status(keys[-1]) == ""
     w.shutdown()
     assert w.status(keys[0]) == ""
+
+
+def test_a_warmed_method_missing_from_the_cache_is_not_loaded_beside_the_window(fork, tmp_path):
+    # "ready" with no entry (a cache that could not be written): loading it would compute the
+    # whole method in the editor's thread, so the model leaves it to a switch.
+    V, F = fork
+    path = tmp_path / "fork.obj"
+    save_mesh(path, V, F)
+    m = EditorModel(params=IRBFParams(n_centers=40), cache=tmp_path / "cache", background=True,
+                    warm_others=False)
+    m.open_mesh(path)
+    m.wait(120)
+    m.warmer.status = lambda key: "ready"
+    for _ in range(40):  # past the settling frames: idle
+        m.step()
+        m.poll()
+    assert m.precomputer.running("preload") is None
+    assert precompute_key(IRBFParams(n_centers=40, distance="fmm")) in m._not_cached
+    m.shutdown()
