@@ -286,6 +286,11 @@ class EditorModel:
             if job.cancelled:
                 continue
             if job.error:
+                if job.tag == "preload" and job.key != self._target_key:
+                    # nobody asked for it yet: a switch computes it again and shows any error
+                    log.warning("loading a warmed method failed: %s", job.error)
+                    self._not_cached.add(job.key)
+                    continue
                 self.error = job.error
                 log.error("precomputation failed: %s", job.error)
                 continue
