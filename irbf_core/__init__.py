@@ -24,6 +24,7 @@ from .metrics import VertexStretch, neighbour_edges, neighbour_stretch
 from .objects import (PoseObject, deformer_for, load_attachment, load_object, posed_normals,
                       save_object, shape_ratios)
 from .params import IRBFParams
+from .precompute import is_cached
 from .regions import (SurfaceGraph, default_region_radius, geodesic_disc, grow_region, part_at,
                       shrink_region)
 from .sampling import SAMPLING_METHODS
@@ -47,4 +48,4 @@ __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_m
            "PoseObject", "load_object", "load_attachment", "save_object", "deformer_for",
            "posed_normals", "shape_ratios", "evaluate_anywhere", "attachment_tracker",
            "attached_normals", "outside_rule", "CloudGraph", "neighbour_edges",
-           "neighbour_stretch", "flat_plane", "is_flat", "planar_axes", "__version__"]
+           "neighbour_stretch", "flat_plane", "is_flat", "planar_axes", "is_cached", "__version__"]

@@ -320,7 +320,7 @@ class EditorModel:
             if key in self._deformers or key == self._deformer_key or \
                     self.warmer.status(key) != "ready" or key in self._not_cached:
                 continue
-            from irbf_core.precompute import is_cached
+            from irbf_core import is_cached
 
             if not is_cached(self.V, self.F, params, self._density_for(params), self.cache,
                              self.object.support):

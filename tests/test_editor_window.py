@@ -44,7 +44,17 @@ def start_xvfb():
     if not number:
         xvfb.kill()
         pytest.fail("Xvfb did not start")
-    return f":{number}", xvfb
+    display = f":{number}"
+    # The number is written once the server listens; a client is let in only when it answers.
+    # On a loaded machine (the suite's other worker) the first connections can still fail.
+    deadline = time.time() + 30
+    while subprocess.run(["xdotool", "getdisplaygeometry"], env={**os.environ, "DISPLAY": display},
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode != 0:
+        if time.time() > deadline or xvfb.poll() is not None:
+            stop(xvfb)
+            pytest.fail(f"Xvfb on {display} accepts no clients")
+        time.sleep(0.2)
+    return display, xvfb
 
 
 def stop(xvfb):
