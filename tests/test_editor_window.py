@@ -45,8 +45,7 @@ def start_xvfb():
         xvfb.kill()
         pytest.fail("Xvfb did not start")
     display = f":{number}"
-    # The number is written once the server listens; a client is let in only when it answers.
-    # On a loaded machine (the suite's other worker) the first connections can still fail.
+    # The editor starts only once the server answers a client.
     deadline = time.time() + 30
     while subprocess.run(["xdotool", "getdisplaygeometry"], env={**os.environ, "DISPLAY": display},
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode != 0:
