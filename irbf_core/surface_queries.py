@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import threading
 from contextlib import contextmanager
+from functools import cached_property
 
 import numpy as np
 
@@ -23,25 +24,22 @@ class _SurfaceTrees:
 
     def __init__(self, V, F):
         self.V, self.F = V, F
-        self._aabb = self._winding = None
 
-    @property
+    @cached_property
     def aabb(self):
-        if self._aabb is None:
-            import igl
+        import igl
 
-            self._aabb = igl.AABB()
-            self._aabb.init(self.V, self.F)
-        return self._aabb
+        tree = igl.AABB()
+        tree.init(self.V, self.F)
+        return tree
 
-    @property
+    @cached_property
     def winding(self):
-        if self._winding is None:
-            import igl
+        import igl
 
-            self._winding = igl.FastWindingNumberBVH()
-            self._winding.init(self.V, self.F)
-        return self._winding
+        tree = igl.FastWindingNumberBVH()
+        tree.init(self.V, self.F)
+        return tree
 
 
 @contextmanager

@@ -18,6 +18,18 @@ def fork():
     return tuning_fork(subdivisions=2)
 
 
+def opened_fork(fork, tmp_path, n_centers, warm_others):
+    """An editor model in the background on the fork, its first method installed."""
+    V, F = fork
+    path = tmp_path / "fork.obj"
+    save_mesh(path, V, F)
+    m = EditorModel(params=IRBFParams(n_centers=n_centers), cache=tmp_path / "cache",
+                    background=True, warm_others=warm_others)
+    m.open_mesh(path)
+    m.wait(120)
+    return m
+
+
 def test_a_thread_job_reports_progress_and_gives_its_deformer(fork):
     V, F = fork
     p = Precomputer(background=True)
@@ -51,13 +63,8 @@ def test_a_newer_job_cancels_the_older_and_errors_are_one_line(fork):
 
 
 def test_other_methods_warm_in_a_niced_process_and_switching_keeps_the_pose(fork, tmp_path):
-    V, F = fork
-    path = tmp_path / "fork.obj"
-    save_mesh(path, V, F)
-    m = EditorModel(params=IRBFParams(n_centers=60), cache=tmp_path / "cache", background=True,
-                    warm_others=True)
-    m.open_mesh(path)
-    m.wait(120)
+    V, _ = fork
+    m = opened_fork(fork, tmp_path, 60, warm_others=True)
     first = m.deformer
     assert first is not None and m.method_status("euclidean") == "in use"
     m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
@@ -117,13 +124,7 @@ def test_pending_warm_jobs_are_cancelled(fork, tmp_path):
 def test_a_warmed_method_missing_from_the_cache_is_not_loaded_beside_the_window(fork, tmp_path):
     # "ready" with no entry (a cache that could not be written): loading it would compute the
     # whole method in the editor's thread, so the model leaves it to a switch.
-    V, F = fork
-    path = tmp_path / "fork.obj"
-    save_mesh(path, V, F)
-    m = EditorModel(params=IRBFParams(n_centers=40), cache=tmp_path / "cache", background=True,
-                    warm_others=False)
-    m.open_mesh(path)
-    m.wait(120)
+    m = opened_fork(fork, tmp_path, 40, warm_others=False)
     m.warmer.status = lambda key: "ready"
     for _ in range(40):  # past the settling frames: idle
         m.step()
