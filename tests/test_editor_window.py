@@ -28,22 +28,25 @@ def xdo(display, *args):
                    env={**os.environ, "DISPLAY": display})
 
 
-def start_xvfb():
+def start_xvfb(log_path):
     """Xvfb on a free display number; returns (display, process) once the server accepts clients.
 
     ``-displayfd`` makes the server choose a free number and write it once it is ready, so a
     loaded machine or a display left over by another run cannot make the editor start too early.
+    ``-noreset``: without it the server regenerates when its last client leaves, which here is
+    the readiness probe, just as the editor connects. The server's own log goes to ``log_path``.
     """
     read_fd, write_fd = os.pipe()
-    xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-screen", "0", "1280x800x24"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            pass_fds=(write_fd,))
+    with open(log_path, "w") as log:
+        xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write_fd), "-noreset", "-nolisten",
+                                 "tcp", "-screen", "0", "1280x800x24"],
+                                stdout=log, stderr=subprocess.STDOUT, pass_fds=(write_fd,))
     os.close(write_fd)
     with os.fdopen(read_fd) as pipe:
         number = pipe.readline().strip()  # blocks until the server is up (or has exited)
     if not number:
         xvfb.kill()
-        pytest.fail("Xvfb did not start")
+        pytest.fail("Xvfb did not start:\n" + open(log_path).read()[-2000:])
     display = f":{number}"
     # The editor starts only once the server answers a client.
     deadline = time.time() + 30
@@ -51,7 +54,7 @@ def start_xvfb():
                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL).returncode != 0:
         if time.time() > deadline or xvfb.poll() is not None:
             stop(xvfb)
-            pytest.fail(f"Xvfb on {display} accepts no clients")
+            pytest.fail(f"Xvfb on {display} accepts no clients:\n" + open(log_path).read()[-2000:])
         time.sleep(0.2)
     return display, xvfb
 
@@ -67,9 +70,19 @@ def stop(xvfb):
         xvfb.wait()
 
 
+def server_state(display, xvfb, log_path):
+    """What the X server was doing, for a failure message."""
+    number = display.lstrip(":")
+    alive = "running" if xvfb.poll() is None else f"exited ({xvfb.returncode})"
+    socket = os.path.exists(f"/tmp/.X11-unix/X{number}")
+    return (f"Xvfb {display}: {alive}; socket file {'present' if socket else 'missing'}; log:\n"
+            + open(log_path).read()[-2000:])
+
+
 def start_editor(tmp_path, *args):
     """Xvfb and the editor on the fork demo; yields (display, app, tmp) once it is ready."""
-    display, xvfb = start_xvfb()
+    xvfb_log = tmp_path / "xvfb.log"
+    display, xvfb = start_xvfb(xvfb_log)
     log = open(tmp_path / "editor.log", "w")
     env = {**os.environ, "DISPLAY": display, "IRBF_CACHE_DIR": str(tmp_path / "cache"),
            "IRBF_CONFIG_DIR": str(tmp_path / "config")}
@@ -83,10 +96,11 @@ def start_editor(tmp_path, *args):
         time.sleep(0.5)
     time.sleep(2.0)
     if app.poll() is not None:
+        state = server_state(display, xvfb, xvfb_log)
         stop(xvfb)
         log.close()
         pytest.fail(f"the editor exited ({app.returncode}):\n"
-                    + (tmp_path / "editor.log").read_text()[-3000:])
+                    + (tmp_path / "editor.log").read_text()[-3000:] + "\n" + state)
     try:
         yield display, app, tmp_path
     finally:
