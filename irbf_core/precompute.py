@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .distances import distance_from_arrays, make_interior_distance
+from .distances.grid import surface_inset
 from .flat import shape_frame, symmetric_spheres
 from .frame import UnitFrame
 from .progress import Progress
@@ -214,6 +215,19 @@ class Precomputation:
             cache_hit=True, support_V=shape.support_V, support_F=shape.support_F)
 
 
+def vertex_detour_points(distance, Vn, F, ids):
+    """Where ``distance`` samples its detour for the vertices ``ids`` of (Vn, F) in
+    ``D_vertices``: a little inside a closed surface for the grid methods
+    (:func:`~irbf_core.distances.grid.surface_inset`), the vertices themselves otherwise. A
+    mesh displayed through a proxy has no ``D_vertices``; its rows, the proxies' and the
+    constraints' alike, come from the distance at the vertices (one rule for all of them,
+    and no pass over millions of faces when a handle set changes)."""
+    domain = getattr(distance, "domain", None)
+    if domain is None:
+        return Vn[ids]
+    return surface_inset(Vn, F, domain.grid.spacing, ids)
+
+
 def uses_proxy(n_vertices, params):
     """Whether a mesh of ``n_vertices`` is displayed through a proxy with these settings."""
     return 0 < params.proxy_threshold < n_vertices and params.proxy_size < n_vertices
@@ -318,8 +332,9 @@ def precompute_distances(shape, params, progress=None):
                            for D in (D_ends[:half], D_ends[half:]))
         n_rows = Vn.shape[0] if shape.proxy is None else 0
         D_vertices = np.empty((n_rows, centers.shape[0]), dtype=np.float32)
+        inset = vertex_detour_points(distance, Vn, shape.F, np.arange(n_rows))
         for s in range(0, n_rows, CHUNK):
-            D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK])
+            D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK], detour_at=inset[s:s + CHUNK])
     timings["distances"] = time.perf_counter() - t
     return Precomputation(frame=shape.frame, Vn=Vn, F=shape.F, grid=shape.grid, spheres=spheres,
                           centers=centers, distance=distance, D_plus=D_plus, D_minus=D_minus,

@@ -118,10 +118,10 @@ def thin_bend(thin_limbed):
 
 #: Largest edge stretch allowed on the thin-limbed bend, in multiples of libigl's ARAP there
 #: (1.21). Euclidean distances meet the 2x asked of every method; the grid methods leave a spot
-#: where the tail (thinner than a voxel) meets the body, measured 3.1-6.7x over settings
+#: where the tail (thinner than a voxel) meets the body: FMM 2.2x, Heat 2.6x, MVC 3.8x
 #: (docs/benchmarks.md). Without coverage and routes through the spheres they threw the limbs
 #: out: 30-40x.
-THIN_BEND_BOUND = {"euclidean": 2.0, "fmm": 8.0, "heat": 8.0, "mvc": 8.0}
+THIN_BEND_BOUND = {"euclidean": 2.0, "fmm": 3.0, "heat": 3.5, "mvc": 5.0}
 #: Its 99.9th percentile: MVC's detours bend the thin tail over more edges (measured 2.29).
 THIN_BEND_P999 = {"euclidean": 2.0, "fmm": 2.0, "heat": 2.0, "mvc": 2.5}
 

@@ -6,8 +6,8 @@ import trimesh
 from irbf_core import Deformer, Handle, IRBFParams
 from irbf_core.distances import DISTANCE_METHODS, make_interior_distance
 from irbf_core.distances.fmm import fmm_grid_distances
-from irbf_core.distances.grid import (UNREACHABLE, grid_with_at_most, make_domain, source_voxels,
-                                      visible_voxels)
+from irbf_core.distances.grid import (SURFACE_INSET, UNREACHABLE, grid_with_at_most, make_domain,
+                                      source_voxels, surface_inset, visible_voxels)
 from irbf_core.distances.heat import heat_grid_distances
 from irbf_core.frame import UnitFrame
 from irbf_core.sampling import sample_centers
@@ -271,3 +271,33 @@ def test_heat_keeps_its_directions_where_the_heat_underflows():
     through_the_body = (1.5 - 0.25) + 0.27 + (V[right, 2] - 0.25)
     assert np.all(np.isfinite(d))
     assert np.min(d / through_the_body) >= 0.8
+
+
+def test_a_closed_surface_samples_its_detours_half_a_voxel_inside():
+    ball = trimesh.creation.icosphere(4, radius=0.4)
+    V, F = np.asarray(ball.vertices), np.asarray(ball.faces)
+    spacing = 0.02
+    Q = surface_inset(V, F, spacing)
+    depth = 0.4 - np.linalg.norm(Q, axis=1)
+    assert np.allclose(depth, SURFACE_INSET * spacing, rtol=0.02)
+    # Inward whichever way the faces turn.
+    assert np.allclose(surface_inset(V, F[:, ::-1], spacing), Q)
+    ids = np.array([5, 17, 400])
+    assert np.allclose(surface_inset(V, F, spacing, ids), Q[ids])
+
+
+def test_the_inset_stays_inside_a_part_thinner_than_a_voxel():
+    slab = trimesh.creation.box((1.0, 1.0, 0.008)).subdivide().subdivide().subdivide()
+    V, F = np.asarray(slab.vertices), np.asarray(slab.faces)
+    Q = surface_inset(V, F, spacing=0.02)
+    faces = (np.abs(np.abs(V[:, 2]) - 0.004) < 1e-9) & np.all(np.abs(V[:, :2]) < 0.45, axis=1)
+    assert np.all(np.abs(Q[:, 2]) <= 0.004 + 1e-9)
+    # On the flat faces: halfway to the other face (the mid-plane), not the half voxel that
+    # would cross it.
+    assert faces.sum() > 50 and np.allclose(Q[faces, 2], 0.0, atol=1e-6)
+
+
+def test_an_open_surface_samples_its_detours_at_the_vertices():
+    ball = trimesh.creation.icosphere(3, radius=0.4)
+    V, F = np.asarray(ball.vertices), np.asarray(ball.faces)[:-5]
+    assert np.array_equal(surface_inset(V, F, 0.02), V)

@@ -31,8 +31,9 @@ class EuclideanDistance:
     def __init__(self, V, F, centers, grid=None, progress=None, spheres=None):
         self.centers = np.asarray(centers, dtype=np.float64)
 
-    def __call__(self, points):
-        """Distances (n, m) from every centre to ``points`` (n, 3)."""
+    def __call__(self, points, detour_at=None):
+        """Distances (n, m) from every centre to ``points`` (n, 3); ``detour_at`` is unused
+        (there is no detour)."""
         return pairwise_distances(points, self.centers)
 
     def to_arrays(self):

@@ -402,6 +402,82 @@ ROUTE_REACH = 2.0
 #: surface the grid resolves sits at about 0.5, a part thinner than a voxel near 0.
 THIN_DENSITY = (0.02, 0.08)
 
+#: A closed surface's vertices take their detours this many voxel spacings inside (at most half
+#: the local thickness): a cell at the surface mixes usable corners with voxels filled from
+#: either side of a nearby gap, and two ends of one edge could weigh different corners (an
+#: elephant's edge jumped by 4.3 edge lengths there and stretched 7.1x under a bend).
+SURFACE_INSET = 0.5
+
+
+def smoothed_normals(V, F, radius, ids=None):
+    """Unit normals (k, 3) of the faces within ``radius`` of each vertex ``ids`` (all by
+    default) and of its own faces, area-weighted: an inset along them moves the two ends of a
+    sliver edge alike, where the vertex normals of degenerate triangles point anywhere."""
+    import scipy.sparse as sp
+    from scipy.spatial import cKDTree
+
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    ids = np.arange(V.shape[0]) if ids is None else np.asarray(ids, dtype=np.int64).ravel()
+    twice_area = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    near = cKDTree(V[ids]).sparse_distance_matrix(cKDTree(V[F].mean(axis=1)), radius,
+                                                  output_type="coo_matrix")
+    W = sp.csr_matrix((np.ones(near.row.size), (near.row, near.col)), shape=(ids.size, F.shape[0]))
+    own = sp.csr_matrix((np.ones(F.size), (F.ravel(), np.repeat(np.arange(F.shape[0]), 3))),
+                        shape=(V.shape[0], F.shape[0]))[ids]
+    W = W + own
+    W.data[:] = 1.0  # a face counts once, whether near or own
+    N = W @ twice_area
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-300)
+
+
+def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
+    """Where the detours of a closed surface's vertices are sampled: ``depth`` voxel spacings
+    inside along the normals smoothed over one voxel, at most half the thickness there (the
+    first hit of the inward ray). Open surfaces, point clouds and vertices whose inward ray
+    meets nothing keep their position.
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+        Vertices (unit frame).
+    F : (f, 3) int array
+    spacing : float
+        The grid's voxel spacing.
+    ids : (k,) int array or None
+        Only these vertices (all by default).
+
+    Returns
+    -------
+    (k, 3) float64 array
+    """
+    from ..surface_queries import first_hits
+    from ..topology import boundary_edge_count, connected_parts
+
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
+    ids = np.arange(V.shape[0]) if ids is None else np.asarray(ids, dtype=np.int64).ravel()
+    P = V[ids]
+    if F.shape[0] == 0 or depth <= 0 or ids.size == 0 or boundary_edge_count(F) > 0:
+        return P.copy()
+    N = smoothed_normals(V, F, spacing, ids)
+    # Inward is against the normals of a part whose faces enclose a positive volume.
+    part = connected_parts(V.shape[0], F)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    volume = np.bincount(part[F[:, 0]], np.einsum("ij,ij->i", a, np.cross(b, c)),
+                         minlength=part.max() + 1)
+    inward = -N * np.where(volume[part[ids]] >= 0.0, 1.0, -1.0)[:, None]
+    lift = 1e-6 * spacing
+    # Two slightly different directions: a ray through a mesh vertex or edge (the antipode of
+    # a vertex of a symmetric mesh) can miss every triangle there.
+    thickness = np.full(ids.size, np.inf)
+    for sign in (1.0, -1.0):
+        face, t = first_hits(V, F, P + lift * inward, inward + sign * 1e-5 * np.array([0.5773, -0.3162, 0.7529]))
+        thickness = np.minimum(thickness, np.where(face >= 0, t + lift, np.inf))
+    step = np.where(np.isfinite(thickness), np.minimum(depth * spacing, 0.5 * thickness), 0.0)
+    return P + step[:, None] * inward
+
+
 
 def segments_clear(V, F, A, B, chunk=500_000):
     """(k,) bool: whether the segments from A (k, 3) to B (k, 3) cross none of the surface's
@@ -615,12 +691,15 @@ class DetourDistance:
         self.domain = domain
         self.fields = domain.fill_from_usable(detour.astype(np.float32))
 
-    def __call__(self, points):
+    def __call__(self, points, detour_at=None):
         """Distances (n, m) from every centre to ``points`` (n, 3). Where the grid holds no
         usable voxel next to a point (a part thinner than a voxel), the paths through the
-        spheres that see it stand in (:class:`SphereRoutes`)."""
+        spheres that see it stand in (:class:`SphereRoutes`). ``detour_at`` (n, 3): where to
+        sample the grid's detour field instead of at the points (:func:`surface_inset`); the
+        straight part and the choice between grid and spheres stay at the points."""
         P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        out = pairwise_distances(P, self.centers) + self.domain.sample(self.fields, P, grow=False)
+        Q = P if detour_at is None else np.asarray(detour_at, dtype=np.float64).reshape(-1, 3)
+        out = pairwise_distances(P, self.centers) + self.domain.sample(self.fields, Q, grow=False)
         if self.routes is not None and self.domain.surface is not None:
             # Where the grid has next to no usable voxels (a part thinner than a voxel) the
             # paths through the spheres give the distance, the grid where it is usable
