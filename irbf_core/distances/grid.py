@@ -472,11 +472,14 @@ def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
     # a vertex of a symmetric mesh) can miss every triangle there.
     thickness = np.full(ids.size, np.inf)
     for sign in (1.0, -1.0):
-        face, t = first_hits(V, F, P + lift * inward, inward + sign * 1e-5 * np.array([0.5773, -0.3162, 0.7529]))
+        face, t = first_hits(V, F, P + lift * inward, inward + sign * 1e-5 * _JITTER)
         thickness = np.minimum(thickness, np.where(face >= 0, t + lift, np.inf))
     step = np.where(np.isfinite(thickness), np.minimum(depth * spacing, 0.5 * thickness), 0.0)
     return P + step[:, None] * inward
 
+
+#: A direction off every axis, for nudging rays off mesh edges and vertices.
+_JITTER = np.array([0.5773, -0.3162, 0.7529])
 
 
 def segments_clear(V, F, A, B, chunk=500_000):
@@ -494,7 +497,7 @@ def segments_clear(V, F, A, B, chunk=500_000):
     for s in range(0, A.shape[0], chunk):
         a, b = A[s:s + chunk], B[s:s + chunk]
         for sign in (1.0, -1.0):
-            shift = sign * jitter * np.array([0.5773, -0.3162, 0.7529])
+            shift = sign * jitter * _JITTER
             d = b + shift - a
             face, t = first_hits(V, F, a, d)
             out[s:s + chunk] &= (face < 0) | (t >= 1.0 - 1e-6)  # a hit at the end: B on the surface
