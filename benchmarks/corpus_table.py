@@ -2,7 +2,9 @@
 the worst max and 99.9th-percentile edge stretch over the poses, the volume range and the
 largest constraint error, in a Markdown table; with two runs, "before -> after".
 
-    python benchmarks/corpus_table.py out/corpus.json [out/other.json ...] [--compare OLD.json]
+    python benchmarks/corpus_table.py out/corpus.json [out/rerun.json ...] [--compare OLD.json]
+
+A later run's rows replace the earlier runs' rows of the same mesh, pose and method.
 """
 from __future__ import annotations
 
@@ -14,10 +16,13 @@ import numpy as np
 
 
 def load(paths):
-    rows = []
+    """The rows of every run; a later run's row replaces an earlier one of the same mesh, pose
+    and method (a re-run of some meshes laid over a whole corpus)."""
+    rows = {}
     for p in paths:
-        rows += json.loads(open(p).read())["rows"]
-    return rows
+        for r in json.loads(open(p).read())["rows"]:
+            rows[(r["mesh"], r["pose"], r["method"])] = r
+    return list(rows.values())
 
 
 def worst(rows):
