@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
-from ..volume import InteriorGrid, winding_number_inside_along
+from ..volume import InteriorGrid, winding_number_inside, winding_number_inside_along
 from .euclidean import pairwise_distances
 
 #: Distance given to points a centre cannot reach (another part of the shape), in unit-frame
@@ -434,8 +434,9 @@ def smoothed_normals(V, F, radius, ids=None):
 def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
     """Where the detours of a closed surface's vertices are sampled: ``depth`` voxel spacings
     inside along the normals smoothed over one voxel, at most half the thickness there (the
-    first hit of the inward ray). Open surfaces, point clouds and vertices whose inward ray
-    meets nothing keep their position.
+    first hit of the inward ray). Open surfaces, point clouds, and vertices whose inward ray
+    meets nothing or whose inset point is not inside (faces turned the wrong way there, or a
+    step of a few hundredths of a voxel at a sharp rim) keep their position.
 
     Parameters
     ----------
@@ -475,7 +476,12 @@ def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
         face, t = first_hits(V, F, P + lift * inward, inward + sign * 1e-5 * _JITTER)
         thickness = np.minimum(thickness, np.where(face >= 0, t + lift, np.inf))
     step = np.where(np.isfinite(thickness), np.minimum(depth * spacing, 0.5 * thickness), 0.0)
-    return P + step[:, None] * inward
+    Q = P + step[:, None] * inward
+    # A point not strictly inside (faces turned the wrong way send the ray out; a sliver of a
+    # step at a sharp rim leaves it on the surface) samples at the vertex.
+    outside = (step > 0) & ~winding_number_inside(V, F, Q)
+    Q[outside] = P[outside]
+    return Q
 
 
 #: A direction off every axis, for nudging rays off mesh edges and vertices.
