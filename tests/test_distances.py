@@ -301,3 +301,14 @@ def test_an_open_surface_samples_its_detours_at_the_vertices():
     ball = trimesh.creation.icosphere(3, radius=0.4)
     V, F = np.asarray(ball.vertices), np.asarray(ball.faces)[:-5]
     assert np.array_equal(surface_inset(V, F, 0.02), V)
+
+
+def test_no_inset_point_at_a_sharp_rim_ends_outside():
+    # At the rim of a cone's base the normal averaged over the base and the side lies in the
+    # base's plane, and the step slides along the surface; 194 of these steps ended outside.
+    cone = trimesh.creation.cone(0.3, 1.0, sections=64).subdivide().subdivide()
+    V, F = np.asarray(cone.vertices), np.asarray(cone.faces)
+    Q = surface_inset(V, F, 0.02)
+    moved = np.linalg.norm(Q - V, axis=1) > 0
+    assert moved.sum() > 0.5 * V.shape[0]
+    assert np.all(winding_number_inside(V, F, Q[moved]))

@@ -435,8 +435,8 @@ def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
     """Where the detours of a closed surface's vertices are sampled: ``depth`` voxel spacings
     inside along the normals smoothed over one voxel, at most half the thickness there (the
     first hit of the inward ray). Open surfaces, point clouds, and vertices whose inward ray
-    meets nothing or whose inset point is not inside (faces turned the wrong way there, or a
-    step of a few hundredths of a voxel at a sharp rim) keep their position.
+    meets nothing or whose inset point the winding number does not place inside (at a sharp rim
+    the step can slide along a face) keep their position.
 
     Parameters
     ----------
@@ -477,8 +477,9 @@ def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
         thickness = np.minimum(thickness, np.where(face >= 0, t + lift, np.inf))
     step = np.where(np.isfinite(thickness), np.minimum(depth * spacing, 0.5 * thickness), 0.0)
     Q = P + step[:, None] * inward
-    # A point not strictly inside (faces turned the wrong way send the ray out; a sliver of a
-    # step at a sharp rim leaves it on the surface) samples at the vertex.
+    # A point the winding number does not place inside samples at the vertex: at a sharp rim
+    # the averaged normal can lie in one of the faces, and the step slide along the surface
+    # (at a cone's base rim, most of these steps end just outside).
     outside = (step > 0) & ~winding_number_inside(V, F, Q)
     Q[outside] = P[outside]
     return Q
