@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IRBFError, IRBFParams,
-                       attachment_tracker, neighbour_edges,
+                       attachment_tracker, is_cached, neighbour_edges,
                        SurfaceGraph, VertexStretch, bake, default_region_radius, detect_symmetry,
                        frame_path, geodesic_disc, grow_region, is_sequence_pattern, mirror_map, mirror_plane,
                        mirror_region, nudge, part_at, reflect_transform, save_pose_json,
@@ -320,8 +320,6 @@ class EditorModel:
             if key in self._deformers or key == self._deformer_key or \
                     self.warmer.status(key) != "ready" or key in self._not_cached:
                 continue
-            from irbf_core import is_cached
-
             if not is_cached(self.V, self.F, params, self._density_for(params), self.cache,
                              self.object.support):
                 # warmed but not stored (a cache that cannot be written): loading would
