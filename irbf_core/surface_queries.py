@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import threading
 from contextlib import contextmanager
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -102,3 +103,62 @@ def first_hits(V, F, origins, directions):
         return np.zeros(0, np.int64), np.zeros(0)
     face, t, _ = trees.aabb.intersect_ray_first(trees.V, trees.F, origins, directions)
     return face, t
+
+
+@dataclass
+class WindingLattice:
+    """Winding numbers and clearances at the nodes of a lattice around a closed surface
+    (:func:`winding_lattice_precompute`).
+
+    Attributes
+    ----------
+    origin : (3,) float64 array
+        The first node.
+    spacing : float
+    winding : (nx, ny, nz) float64 array
+        Generalised winding number at every node.
+    clearance : (nx, ny, nz) float64 array
+        Distance from every node to the surface.
+    """
+
+    origin: np.ndarray
+    spacing: float
+    winding: np.ndarray
+    clearance: np.ndarray
+
+
+def winding_lattice_precompute(V, F, resolution=48):
+    """A :class:`WindingLattice` of ``resolution`` nodes along the longest side of the box of
+    (V, F), one more node of margin each side. Its winding numbers stand for those of any
+    point nearer a node than the node's clearance only if (V, F) is closed (the winding
+    number of a closed surface is constant off it)."""
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    spacing = max(float(np.max(hi - lo)) / max(int(resolution) - 1, 1), 1e-12)
+    origin = lo - spacing
+    shape = np.ceil((hi - lo) / spacing).astype(np.int64) + 3
+    axes = [origin[i] + spacing * np.arange(shape[i]) for i in range(3)]
+    nodes = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    d2, _, _ = nearest_points(V, F, nodes)
+    return WindingLattice(origin=origin, spacing=spacing,
+                          winding=winding_numbers(V, F, nodes).reshape(tuple(shape)),
+                          clearance=np.sqrt(d2).reshape(tuple(shape)))
+
+
+def lattice_winding_numbers(lattice, V, F, Q):
+    """Winding numbers (q,) of points Q (q, 3) with respect to the closed surface (V, F) of
+    ``lattice`` (:class:`WindingLattice`): a point strictly inside the empty ball of its
+    nearest node (radius the node's clearance) takes the node's value, which a closed surface's
+    winding number shares across the ball; the others are computed (:func:`winding_numbers`).
+    Deep inside a shape most points are near a node: along the segments between the vertices
+    of MVC's reduced boundary, 85-95% of the points."""
+    Q = np.ascontiguousarray(Q, dtype=np.float64).reshape(-1, 3)
+    shape = np.array(lattice.winding.shape)
+    ijk = np.clip(np.rint((Q - lattice.origin) / lattice.spacing).astype(np.int64), 0, shape - 1)
+    offset = np.linalg.norm(Q - (lattice.origin + lattice.spacing * ijk), axis=1)
+    flat = np.ravel_multi_index(tuple(ijk.T), tuple(shape))
+    known = offset < 0.999 * lattice.clearance.reshape(-1)[flat]
+    out = np.empty(Q.shape[0])
+    out[known] = lattice.winding.reshape(-1)[flat[known]]
+    out[~known] = winding_numbers(V, F, Q[~known])
+    return out

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from conftest import capsule
 
-from irbf_core.surface_queries import (first_hits, nearest_points, shared_trees, surface_trees,
+from irbf_core.surface_queries import (first_hits, lattice_winding_numbers, nearest_points,
+                                       shared_trees, surface_trees, winding_lattice_precompute,
                                        winding_numbers)
 
 
@@ -63,3 +64,27 @@ def test_empty_queries_give_empty_answers(surface):
     assert d2.shape == (0,) and face.shape == (0,) and q.shape == (0, 3)
     hit, t = first_hits(V, F, empty, empty)
     assert hit.shape == (0,) and t.shape == (0,)
+
+
+def test_lattice_winding_numbers_equal_the_computed_ones(surface):
+    V, F, Q = surface
+    # Points along chords between vertices, as MVC's visibility asks, and the box's points.
+    rng = np.random.default_rng(2)
+    I, J = rng.integers(0, V.shape[0], (2, 4000))
+    P = np.vstack([V[I] + rng.random((4000, 1)) * (V[J] - V[I]), Q])
+    lattice = winding_lattice_precompute(V, F, resolution=24)
+    w = winding_numbers(V, F, P)
+    got = lattice_winding_numbers(lattice, V, F, P)
+    # Off a closed surface the winding number is 0 or 1: a node's value stands for its ball.
+    assert np.abs(got - w).max() < 1e-2  # libigl's fast winding numbers: about 2e-3 off 0 or 1
+    assert np.array_equal(got > 0.4, w > 0.4)
+    # The shortcut is taken (a point near a node with clearance takes the node's value) ...
+    ijk = np.clip(np.rint((P - lattice.origin) / lattice.spacing).astype(int), 0,
+                  np.array(lattice.winding.shape) - 1)
+    node = lattice.origin + lattice.spacing * ijk
+    near = np.linalg.norm(P - node, axis=1) < 0.999 * lattice.clearance[tuple(ijk.T)]
+    assert near.mean() > 0.5
+    assert np.array_equal(got[near], lattice.winding[tuple(ijk[near].T)])
+    # ... and the clearances are the distances to the surface.
+    d2, _, _ = nearest_points(V, F, node[:50])
+    assert np.allclose(lattice.clearance[tuple(ijk[:50].T)], np.sqrt(d2))

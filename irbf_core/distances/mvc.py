@@ -32,6 +32,11 @@ from .grid import (UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, 
                    source_voxels)
 
 _EPS = 1e-9
+#: Closed reduced boundaries answer many winding-number queries along segments from a lattice
+#: of this many nodes a side (:func:`~irbf_core.surface_queries.lattice_winding_numbers`) ...
+LATTICE_RESOLUTION = 48
+#: ... once there are at least this many queries (below, the lattice costs more than it saves).
+LATTICE_MIN_QUERIES = 200_000
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
@@ -202,11 +207,16 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     grazes a mesh edge can miss both triangles). Segments along the surface (winding number
     1/2) count as inside.
     """
-    from ..surface_queries import winding_numbers
+    from ..surface_queries import (lattice_winding_numbers, winding_lattice_precompute,
+                                   winding_numbers)
     from .grid import segments_clear
 
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
+    winding = lambda Q: winding_numbers(V, F, Q)  # noqa: E731
+    if A.shape[0] * samples >= LATTICE_MIN_QUERIES and boundary_edge_count(F) == 0:
+        lattice = winding_lattice_precompute(V, F, LATTICE_RESOLUTION)
+        winding = lambda Q: lattice_winding_numbers(lattice, V, F, Q)  # noqa: E731
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
     # Middle first: a segment across a concavity is most often outside there. Each sample is
     # evaluated only for the segments that passed every test before it: the winding numbers
@@ -221,7 +231,7 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
         for t in ts:
             if alive.size == 0:
                 break
-            w = winding_numbers(V, F, a[alive] + t * d[alive])
+            w = winding(a[alive] + t * d[alive])
             alive = alive[np.abs(w) > inside_threshold]
         out[s + alive] = True
     return out
@@ -236,7 +246,9 @@ def visibility_distances(BV, BF):
     visible = visible_between(BV, BF, BV[I], BV[J])
     length = np.linalg.norm(BV[I] - BV[J], axis=1)
     G = sp.csr_matrix((length[visible], (I[visible], J[visible])), shape=(n, n))
-    return csgraph.shortest_path(G, method="D", directed=False)
+    # Floyd-Warshall: the graph is dense (half of all pairs see each other in a convex part),
+    # where it took 2.2-3.3 s against Dijkstra's 2.9-6.5 s on 900-1000 vertices; equal to 1e-15.
+    return csgraph.shortest_path(G, method="FW", directed=False)
 
 
 def centre_visibility(centers, BV, BF):
