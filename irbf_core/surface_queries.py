@@ -150,8 +150,9 @@ def lattice_winding_numbers(lattice, V, F, Q):
     ``lattice`` (:class:`WindingLattice`): a point strictly inside the empty ball of its
     nearest node (radius the node's clearance) takes the node's value, which a closed surface's
     winding number shares across the ball; the others are computed (:func:`winding_numbers`).
-    Deep inside a shape most points are near a node: along the segments between the vertices
-    of MVC's reduced boundary, 85-95% of the points."""
+    Deep inside a shape most points are near enough a node: at six points along every segment
+    between two vertices of MVC's reduced boundary, 55% on the tuning fork's thin prongs, 79-80%
+    on cheburashka and the armadillo, 94% in a ball (48 nodes a side)."""
     Q = np.ascontiguousarray(Q, dtype=np.float64).reshape(-1, 3)
     shape = np.array(lattice.winding.shape)
     ijk = np.clip(np.rint((Q - lattice.origin) / lattice.spacing).astype(np.int64), 0, shape - 1)

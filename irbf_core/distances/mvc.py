@@ -205,7 +205,10 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     step over a slit), and the winding number above ``inside_threshold`` at ``samples`` points
     along it (a segment across a concavity crosses nothing yet runs outside, and a ray that
     grazes a mesh edge can miss both triangles). Segments along the surface (winding number
-    1/2) count as inside.
+    1/2) count as inside. On a closed surface asked at least :data:`LATTICE_MIN_QUERIES`
+    points, the winding numbers come through a lattice
+    (:func:`~irbf_core.surface_queries.lattice_winding_numbers`): the same answers, most of
+    them looked up.
     """
     from ..surface_queries import (lattice_winding_numbers, winding_lattice_precompute,
                                    winding_numbers)
@@ -213,10 +216,15 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
 
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
-    winding = lambda Q: winding_numbers(V, F, Q)  # noqa: E731
+    lattice = None
     if A.shape[0] * samples >= LATTICE_MIN_QUERIES and boundary_edge_count(F) == 0:
         lattice = winding_lattice_precompute(V, F, LATTICE_RESOLUTION)
-        winding = lambda Q: lattice_winding_numbers(lattice, V, F, Q)  # noqa: E731
+
+    def winding(Q):
+        if lattice is None:
+            return winding_numbers(V, F, Q)
+        return lattice_winding_numbers(lattice, V, F, Q)
+
     ts = (np.arange(samples) + 1.0) / (samples + 1.0)
     # Middle first: a segment across a concavity is most often outside there. Each sample is
     # evaluated only for the segments that passed every test before it: the winding numbers
