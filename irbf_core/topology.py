@@ -5,8 +5,9 @@ import numpy as np
 
 
 def _directed_edges(F):
-    """The three directed edges (3 f, 2) int64 of every triangle, in face order."""
-    F = np.asarray(F, dtype=np.int64)
+    """The directed edges (3 f, 2) int64 of the triangles: every (0, 1) edge, then every
+    (1, 2), then every (2, 0)."""
+    F = np.asarray(F, dtype=np.int64).reshape(-1, 3)
     return np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
 
 
@@ -34,8 +35,9 @@ def unique_edges(F):
 
 
 def boundary_edges(F):
-    """Edges (b, 2) int64 used by exactly one triangle, oriented as in that triangle (libigl's
-    ``boundary_facets``); none for a closed surface."""
+    """Edges (b, 2) int64 used by exactly one triangle, oriented as in that triangle: the set
+    of libigl's ``boundary_facets``, in the order of :func:`_directed_edges`; none for a
+    closed surface."""
     E = _directed_edges(F)
     if E.shape[0] == 0:
         return np.zeros((0, 2), dtype=np.int64)
@@ -46,6 +48,17 @@ def boundary_edges(F):
     starts = np.flatnonzero(new)
     single = starts[:-1][np.diff(starts) == 1]
     return E[np.sort(order[single])]
+
+
+def is_closed_and_oriented(F):
+    """Whether every directed edge (a, b) of the triangles ``F`` (f, 3) has its reverse (b, a)
+    as often: closed, with neighbouring triangles oriented alike, so that the winding number
+    is constant off the surface. A flipped triangle or a hole fails it."""
+    E = _directed_edges(F)
+    if E.shape[0] == 0:
+        return False
+    n = np.int64(int(E.max()) + 1)
+    return bool(np.array_equal(np.sort(E[:, 0] * n + E[:, 1]), np.sort(E[:, 1] * n + E[:, 0])))
 
 
 def boundary_edge_count(F):

@@ -88,3 +88,21 @@ def test_lattice_winding_numbers_equal_the_computed_ones(surface):
     # ... and the clearances are the distances to the surface.
     d2, _, _ = nearest_points(V, F, node[:50])
     assert np.allclose(lattice.clearance[tuple(ijk[:50].T)], np.sqrt(d2))
+
+
+def test_lattice_winding_numbers_hold_for_nested_parts():
+    # Two spheres, one inside the other and oriented alike: the winding number is 2 inside
+    # both, 1 between them, 0 outside, and the lattice's answers agree everywhere.
+    import trimesh
+
+    m = trimesh.creation.icosphere(subdivisions=3)
+    V0, F0 = np.asarray(m.vertices), np.asarray(m.faces)
+    V = np.vstack([V0, 0.5 * V0])
+    F = np.vstack([F0, F0 + V0.shape[0]])
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-1.2, 1.2, (6000, 3))
+    lattice = winding_lattice_precompute(V, F, resolution=20)
+    got, w = lattice_winding_numbers(lattice, V, F, Q), winding_numbers(V, F, Q)
+    r = np.linalg.norm(Q, axis=1)
+    assert np.allclose(got[r < 0.45], 2, atol=0.05) and np.allclose(got[(r > 0.55) & (r < 0.95)], 1, atol=0.05)
+    assert np.abs(got - w).max() < 1e-2

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from irbf_core.topology import boundary_edges, boundary_edge_count, connected_parts, unique_edges
+from irbf_core.topology import (boundary_edge_count, boundary_edges, connected_parts,
+                                 is_closed_and_oriented, unique_edges)
 
 
 def _open_box():
@@ -61,3 +62,23 @@ def test_connected_parts_label_each_piece():
     labels = connected_parts(len(a.vertices) + len(b.vertices) + 1, F)
     assert len(set(labels[:len(a.vertices)])) == 1 and len(set(labels[len(a.vertices):-1])) == 1
     assert len(set(labels)) == 3  # the last vertex is in no face: a part of its own
+
+
+def test_boundary_edges_are_libigls_on_a_holed_sphere():
+    import igl
+
+    F = np.asarray(trimesh.creation.icosphere(subdivisions=3).faces)
+    F = F[np.random.default_rng(4).random(F.shape[0]) > 0.3]
+    ours = {tuple(e) for e in boundary_edges(F)}
+    theirs = {tuple(e) for e in np.asarray(igl.boundary_facets(np.ascontiguousarray(F))[0])}
+    assert ours == theirs and len(ours) == boundary_edge_count(F) > 0
+
+
+def test_closed_and_oriented_fails_on_a_flipped_triangle_or_a_hole():
+    F = np.asarray(trimesh.creation.icosphere(subdivisions=1).faces)
+    assert is_closed_and_oriented(F) and is_closed_and_oriented(F[:, ::-1])
+    flipped = F.copy()
+    flipped[3] = flipped[3, ::-1]
+    assert boundary_edge_count(flipped) == 0 and not is_closed_and_oriented(flipped)
+    assert not is_closed_and_oriented(F[1:])
+    assert not is_closed_and_oriented(np.zeros((0, 3), np.int64))

@@ -26,14 +26,14 @@ from scipy.sparse import csgraph
 from scipy.spatial import cKDTree
 
 from ..errors import IRBFError
-from ..topology import boundary_edge_count, connected_parts
+from ..topology import boundary_edge_count, connected_parts, is_closed_and_oriented
 from .euclidean import pairwise_distances
 from .grid import (UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, route_through_spheres,
                    source_voxels)
 
 _EPS = 1e-9
-#: Closed reduced boundaries answer many winding-number queries along segments from a lattice
-#: of this many nodes a side (:func:`~irbf_core.surface_queries.lattice_winding_numbers`) ...
+#: Closed, consistently oriented reduced boundaries answer many winding-number queries along
+#: segments from a lattice of this many nodes a side (:func:`~irbf_core.surface_queries.lattice_winding_numbers`) ...
 LATTICE_RESOLUTION = 48
 #: ... once there are at least this many queries (below, the lattice costs more than it saves).
 LATTICE_MIN_QUERIES = 200_000
@@ -205,10 +205,11 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     step over a slit), and the winding number above ``inside_threshold`` at ``samples`` points
     along it (a segment across a concavity crosses nothing yet runs outside, and a ray that
     grazes a mesh edge can miss both triangles). Segments along the surface (winding number
-    1/2) count as inside. On a closed surface asked at least :data:`LATTICE_MIN_QUERIES`
-    points, the winding numbers come through a lattice
-    (:func:`~irbf_core.surface_queries.lattice_winding_numbers`): the same answers, most of
-    them looked up.
+    1/2) count as inside. On a closed, consistently oriented surface, with at least
+    :data:`LATTICE_MIN_QUERIES` segments times samples, the winding numbers come through a
+    lattice (:func:`~irbf_core.surface_queries.lattice_winding_numbers`): most of them are
+    looked up, and every one agrees with the computed value to libigl's accuracy, far inside
+    the threshold's margin.
     """
     from ..surface_queries import (lattice_winding_numbers, winding_lattice_precompute,
                                    winding_numbers)
@@ -217,7 +218,7 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
     lattice = None
-    if A.shape[0] * samples >= LATTICE_MIN_QUERIES and boundary_edge_count(F) == 0:
+    if A.shape[0] * samples >= LATTICE_MIN_QUERIES and is_closed_and_oriented(F):
         lattice = winding_lattice_precompute(V, F, LATTICE_RESOLUTION)
 
     def winding(Q):
@@ -254,8 +255,8 @@ def visibility_distances(BV, BF):
     visible = visible_between(BV, BF, BV[I], BV[J])
     length = np.linalg.norm(BV[I] - BV[J], axis=1)
     G = sp.csr_matrix((length[visible], (I[visible], J[visible])), shape=(n, n))
-    # Floyd-Warshall: the graph is dense (half of all pairs see each other in a convex part),
-    # where it took 2.2-3.3 s against Dijkstra's 2.9-6.5 s on 900-1000 vertices; equal to 1e-15.
+    # Floyd-Warshall: the graph is dense (in a convex part every pair sees the other), where
+    # it beats Dijkstra from every vertex.
     return csgraph.shortest_path(G, method="FW", directed=False)
 
 
