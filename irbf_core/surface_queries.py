@@ -25,6 +25,7 @@ class _SurfaceTrees:
 
     def __init__(self, V, F):
         self.V, self.F = V, F
+        self.lattices = {}  # resolution -> WindingLattice (:func:`shared_winding_lattice`)
 
     @cached_property
     def aabb(self):
@@ -143,6 +144,15 @@ def winding_lattice_precompute(V, F, resolution=48):
     return WindingLattice(origin=origin, spacing=spacing,
                           winding=winding_numbers(V, F, nodes).reshape(tuple(shape)),
                           clearance=np.sqrt(d2).reshape(tuple(shape)))
+
+
+def shared_winding_lattice(V, F, resolution=48):
+    """:func:`winding_lattice_precompute` of (V, F), built once per :func:`shared_trees` block
+    (MVC asks it for the visibility graph and again for the centres)."""
+    trees = surface_trees(V, F)
+    if resolution not in trees.lattices:
+        trees.lattices[resolution] = winding_lattice_precompute(trees.V, trees.F, resolution)
+    return trees.lattices[resolution]
 
 
 def lattice_winding_numbers(lattice, V, F, Q):

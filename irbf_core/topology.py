@@ -17,11 +17,11 @@ def _edge_keys(E, n):
     return lo * np.int64(n) + hi
 
 
-def _sorted_unique(keys):
-    """``np.unique`` of 1-d keys by a sort and a difference: on 15.7M edge keys of a 2.6M-vertex
-    mesh 0.6 s, against 37 s for ``np.unique(axis=0)`` on rows and 14 s for ``np.unique``."""
-    keys = np.sort(keys)
-    return keys[np.concatenate([[True], keys[1:] != keys[:-1]])] if keys.size else keys
+def _run_starts(sorted_keys):
+    """Where each run of equal values of ``sorted_keys`` (k,) starts, and k at the end: a sort
+    and this take 0.6 s on the 15.7M edge keys of a 2.6M-vertex mesh, against 37 s for
+    ``np.unique(axis=0)`` on rows and 14 s for ``np.unique`` of the keys."""
+    return np.flatnonzero(np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1], [True]]))
 
 
 def unique_edges(F):
@@ -30,7 +30,8 @@ def unique_edges(F):
     if E.shape[0] == 0:
         return np.zeros((0, 2), dtype=np.int64)
     n = int(E.max()) + 1
-    keys = _sorted_unique(_edge_keys(E, n))
+    keys = np.sort(_edge_keys(E, n))
+    keys = keys[_run_starts(keys)[:-1]]
     return np.stack([keys // n, keys % n], axis=1)
 
 
@@ -43,9 +44,7 @@ def boundary_edges(F):
         return np.zeros((0, 2), dtype=np.int64)
     keys = _edge_keys(E, int(E.max()) + 1)
     order = np.argsort(keys)
-    ks = keys[order]
-    new = np.concatenate([[True], ks[1:] != ks[:-1], [True]])
-    starts = np.flatnonzero(new)
+    starts = _run_starts(keys[order])
     single = starts[:-1][np.diff(starts) == 1]
     return E[np.sort(order[single])]
 

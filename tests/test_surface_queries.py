@@ -7,8 +7,8 @@ import pytest
 from conftest import capsule
 
 from irbf_core.surface_queries import (first_hits, lattice_winding_numbers, nearest_points,
-                                       shared_trees, surface_trees, winding_lattice_precompute,
-                                       winding_numbers)
+                                       shared_trees, shared_winding_lattice, surface_trees,
+                                       winding_lattice_precompute, winding_numbers)
 
 
 @pytest.fixture(scope="module")
@@ -106,3 +106,12 @@ def test_lattice_winding_numbers_hold_for_nested_parts():
     r = np.linalg.norm(Q, axis=1)
     assert np.allclose(got[r < 0.45], 2, atol=0.05) and np.allclose(got[(r > 0.55) & (r < 0.95)], 1, atol=0.05)
     assert np.abs(got - w).max() < 1e-2
+
+
+def test_a_lattice_is_built_once_per_block(surface):
+    V, F, _ = surface
+    with shared_trees():
+        first = shared_winding_lattice(V, F, 16)
+        assert shared_winding_lattice(V.copy(), F.copy(), 16) is first
+    assert shared_winding_lattice(V, F, 16) is not first
+    assert np.array_equal(shared_winding_lattice(V, F, 16).winding, first.winding)

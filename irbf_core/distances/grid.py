@@ -480,7 +480,8 @@ def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
     # A point the winding number does not place inside samples at the vertex: at a sharp rim
     # the averaged normal can lie in one of the faces, and the step slide along the surface
     # (at a cone's base rim, most of these steps end just outside).
-    outside = (step > 0) & ~winding_number_inside(V, F, Q)
+    moved = np.flatnonzero(step > 0)
+    outside = moved[~winding_number_inside(V, F, Q[moved])]
     Q[outside] = P[outside]
     return Q
 

@@ -33,7 +33,8 @@ from .grid import (UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, 
 
 _EPS = 1e-9
 #: Closed, consistently oriented reduced boundaries answer many winding-number queries along
-#: segments from a lattice of this many nodes a side (:func:`~irbf_core.surface_queries.lattice_winding_numbers`) ...
+#: segments from a lattice of this many nodes a side
+#: (:func:`~irbf_core.surface_queries.lattice_winding_numbers`) ...
 LATTICE_RESOLUTION = 48
 #: ... once there are at least this many queries (below, the lattice costs more than it saves).
 LATTICE_MIN_QUERIES = 200_000
@@ -211,15 +212,14 @@ def visible_between(V, F, A, B, samples=6, inside_threshold=0.4, chunk=200_000):
     looked up, and every one agrees with the computed value to libigl's accuracy, far inside
     the threshold's margin.
     """
-    from ..surface_queries import (lattice_winding_numbers, winding_lattice_precompute,
-                                   winding_numbers)
+    from ..surface_queries import lattice_winding_numbers, shared_winding_lattice, winding_numbers
     from .grid import segments_clear
 
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
     lattice = None
     if A.shape[0] * samples >= LATTICE_MIN_QUERIES and is_closed_and_oriented(F):
-        lattice = winding_lattice_precompute(V, F, LATTICE_RESOLUTION)
+        lattice = shared_winding_lattice(V, F, LATTICE_RESOLUTION)
 
     def winding(Q):
         if lattice is None:
