@@ -1,3 +1,4 @@
+import contextlib
 import os
 import sys
 import tempfile
@@ -44,8 +45,10 @@ def capsule_deformer(capsule_mesh):
 
 @pytest.fixture(scope="session")
 def egl():
-    """Polyscope initialised once on its headless EGL backend (Mesa), 1280x720; skips the
-    test where headless OpenGL is unavailable."""
+    """Polyscope initialised once on its headless EGL backend (Mesa), 640x360; skips the
+    test where headless OpenGL is unavailable. Mesa draws on the CPU, so a frame costs in
+    proportion to its pixels; a test of the layout sets a desktop-sized window while it
+    looks (``desktop_window``)."""
     ps = pytest.importorskip("polyscope")
     try:
         ps.set_allow_headless_backends(True)
@@ -53,10 +56,20 @@ def egl():
             ps.init("openGL3_egl")
     except Exception as exc:  # Polyscope raises a plain RuntimeError without EGL
         pytest.skip(f"headless OpenGL unavailable: {exc}")
-    ps.set_window_size(1280, 720)
+    ps.set_window_size(640, 360)
     # frame_tick would otherwise skip callbacks that come faster than the display rate.
     ps.set_frame_tick_limit_fps_mode("ignore_limits")
     return ps
+
+
+@contextlib.contextmanager
+def desktop_window(ps, size=(1280, 720)):
+    """The headless window at a desktop size inside the block, then back to the small one."""
+    ps.set_window_size(*size)
+    try:
+        yield
+    finally:
+        ps.set_window_size(640, 360)
 
 
 def end_handles(V, fraction=0.1):

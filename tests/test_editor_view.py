@@ -7,6 +7,8 @@ from irbf_core import save_mesh
 from irbf_core.shapes import tuning_fork
 from irbf_editor import panels
 
+from conftest import desktop_window
+
 ps = pytest.importorskip("polyscope")
 
 
@@ -141,13 +143,17 @@ def test_the_camera_frames_the_shape_in_the_space_the_panels_leave(view):
     T[0, 3] = -0.8  # drag the prong far to the left, towards the panel
     m.set_handle_transform(k, T, record=True)
     ticks(40)
-    view.run_action("frame_shape")  # the F key
-    ticks(2)
-    img = ps.screenshot_to_buffer(transparent_bg=False).astype(int)
-    x, y, w, h = view.layout.viewport
+    with desktop_window(ps):
+        ticks(1)  # the panels take their places in the desktop-sized window
+        view.run_action("frame_shape")  # the F key
+        ticks(2)
+        img = ps.screenshot_to_buffer(transparent_bg=False).astype(int)
+        x, y, w, h = view.layout.viewport
+        panel = view.layout.panel
     shape = np.abs(img[..., :3] - img[2, -3, :3]).sum(axis=2) > 40
     ys, xs = np.nonzero(shape)
-    assert xs.min() >= view.layout.panel[0] + view.layout.panel[2]  # nothing behind the panel
+    assert img.shape[:2] == (720, 1280)
+    assert xs.min() >= panel[0] + panel[2]  # nothing behind the panel
     assert ys.max() <= y + h  # nor behind the timeline
     assert abs(0.5 * (xs.min() + xs.max()) - (x + w / 2)) < 0.1 * w
 
