@@ -13,7 +13,10 @@ The geometric steps (voxel interior, spheres, the distances' inside tests) run o
 *support surface*; the basis rows are needed at the points that are posed. For a mesh both are
 the mesh. A point cloud or a tetrahedral mesh passes its support surface (the surface the cloud
 encloses, the tetrahedra's boundary) with ``support=(Vs, Fs)``; its points are then what is
-posed. A flat mesh is handled in a frame that turns its plane onto z = 0, with its spheres on
+posed. A mesh displayed through a proxy (:func:`uses_proxy`) whose triangles outnumber
+:data:`SUPPORT_FACES` gets a quadric-decimated copy of itself as support
+(:func:`support_surface`): spheres, grid and distances are sized to parts and voxels, not to
+triangles, and on millions of triangles every nearest-point and inside query costs more. A flat mesh is handled in a frame that turns its plane onto z = 0, with its spheres on
 the plane (:mod:`irbf_core.flat`).
 """
 from __future__ import annotations
@@ -32,7 +35,7 @@ from .progress import Progress
 from .proxy import Proxy, build_proxy
 from .rigidity import structure_points
 from .sampling import sample_centers
-from .spheres import Spheres, fill_spheres
+from .spheres import MEDIAL_FACES, Spheres, fill_spheres
 from .surface_queries import shared_trees
 from .volume import InteriorGrid, vertex_normals, voxelize_interior
 
@@ -41,6 +44,9 @@ CHUNK = 65536
 #: Farthest point sampling looks at most at this many vertices (a seeded random subset beyond):
 #: 150 centres from 200k candidates are as well spread as from millions, at a tenth the cost.
 FPS_CANDIDATES = 200_000
+#: A mesh displayed through a proxy and of more triangles than this runs the geometric steps
+#: on a decimated copy of this many (the spheres' medial balls already used such a copy).
+SUPPORT_FACES = MEDIAL_FACES
 #: The stages of :func:`precompute` with their relative cost, for one progress bar.
 STAGES = [("volume", 2), ("spheres", 2), ("centers", 1), ("distances", 4), ("basis", 1)]
 
@@ -62,7 +68,8 @@ class ShapeStage:
     timings : dict
         Seconds per stage (or ``shape_cache_load``).
     support_V : (s, 3) float64 array or None
-        The support surface in the unit frame; None: the mesh itself.
+        The support surface in the unit frame (given, or :func:`support_surface`); None: the
+        mesh itself.
     support_F : (t, 3) int64 array or None
     """
 
@@ -88,6 +95,8 @@ class ShapeStage:
         """The stage as a dict of plain arrays (its cache entry)."""
         arrays = {**self.grid.to_arrays(), "sphere_centers": self.spheres.centers,
                   "sphere_radii": self.spheres.radii, "centers": self.centers}
+        if self.support_V is not None:  # a decimated support is not recomputed on load
+            arrays.update(support_V=self.support_V, support_F=self.support_F)
         if self.proxy is not None:
             arrays.update(self.proxy.to_arrays())
         return arrays
@@ -102,12 +111,16 @@ class ShapeStage:
         proxy = Proxy.from_arrays(arrays) if "proxy_ids" in arrays else None
         if proxy is not None and proxy.nearest.shape[0] != V.shape[0]:
             raise ValueError("the cached proxy is for another vertex count")
+        if "support_V" in arrays:
+            support_V, support_F = np.asarray(arrays["support_V"]), np.asarray(arrays["support_F"])
+        elif support is not None:
+            support_V, support_F = frame.to_unit(support[0]), support[1]
+        else:
+            support_V = support_F = None
         return ShapeStage(
             frame=frame, Vn=Vn, F=F, grid=InteriorGrid.from_arrays(arrays),
             spheres=Spheres(arrays["sphere_centers"], arrays["sphere_radii"]),
-            centers=arrays["centers"], proxy=proxy,
-            support_V=None if support is None else frame.to_unit(support[0]),
-            support_F=None if support is None else support[1])
+            centers=arrays["centers"], proxy=proxy, support_V=support_V, support_F=support_F)
 
 
 @dataclass
@@ -233,6 +246,21 @@ def uses_proxy(n_vertices, params):
     return 0 < params.proxy_threshold < n_vertices and params.proxy_size < n_vertices
 
 
+def support_surface(Vn, F, params):
+    """The support surface a mesh (Vn (n, 3), F (f, 3)) gets when none is given: None (the mesh
+    itself), or, for a mesh displayed through a proxy with more than :data:`SUPPORT_FACES`
+    triangles, its quadric decimation to that many, without holes where the mesh has none.
+
+    Returns ``(Vs (s, 3), Fs (t, 3))`` or None.
+    """
+    if not F.size or F.shape[0] <= SUPPORT_FACES or not uses_proxy(Vn.shape[0], params):
+        return None
+    from .shapes import decimate
+    from .topology import boundary_edge_count
+
+    return decimate(Vn, F, SUPPORT_FACES, closed=boundary_edge_count(F) == 0)
+
+
 def precompute(V, F, params, progress=None, density=None, support=None):
     """Fill the shape with spheres, sample the centres and compute the interior distances:
     :func:`precompute_shape`, then :func:`precompute_distances`.
@@ -270,10 +298,18 @@ def precompute_shape(V, F, params, progress=None, density=None, support=None):
     timings = {}
     frame = shape_frame(V)
     Vn = frame.to_unit(V)
-    Sn, SF = (Vn, F) if support is None else (frame.to_unit(support[0]), support[1])
+    t = clock()
+    progress.report("volume", 0.0)
+    given = support is not None
+    if given:
+        support = frame.to_unit(support[0]), support[1]
+    else:
+        support = support_surface(Vn, F, p)
+        if support is not None:
+            timings["support"] = clock() - t
+    Sn, SF = (Vn, F) if support is None else support
     with shared_trees():
         t = clock()
-        progress.report("volume", 0.0)
         grid = voxelize_interior(Sn, SF, resolution=p.grid_resolution,
                                  no_volume=frame.rotation is not None)
         timings["volume"] = clock() - t
@@ -290,7 +326,7 @@ def precompute_shape(V, F, params, progress=None, density=None, support=None):
 
     t = clock()
     progress.report("centers", 0.0)
-    if support is not None and p.sampling == "random":
+    if given and p.sampling == "random":
         centers = sample_centers(Sn, SF, p.n_centers, p.sampling, seed=p.seed)
     else:
         centers = sample_centers(Vn, F, p.n_centers, p.sampling, density=density, seed=p.seed,
