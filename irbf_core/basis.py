@@ -20,6 +20,7 @@ import numpy as np
 
 from .display import QuantizedRows, quantize_rows
 from .errors import IRBFError
+from .surface_queries import shared_trees
 
 AFFINE_ROWS = 4
 
@@ -228,9 +229,10 @@ def exact_rows(pre, basis, P, chunk=65536):
     """Reduced RBF rows (k, r) float64 of unit-frame points ``P`` (k, 3), from the distance."""
     P = np.asarray(P, dtype=np.float64).reshape(-1, 3)
     out = np.empty((P.shape[0], basis.rank))
-    for s in range(0, P.shape[0], chunk):
-        out[s:s + chunk] = normalized_rbf(pre.distance(P[s:s + chunk]), basis.h,
-                                          kernel=basis.kernel) @ basis.directions
+    with shared_trees():  # one build of the surface's trees for every chunk
+        for s in range(0, P.shape[0], chunk):
+            out[s:s + chunk] = normalized_rbf(pre.distance(P[s:s + chunk]), basis.h,
+                                              kernel=basis.kernel) @ basis.directions
     return out
 
 
@@ -250,6 +252,11 @@ def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536):
     -------
     Basis
     """
+    with shared_trees():  # the proxies' distances and rows ask one surface's trees
+        return _build_basis(pre, h, kernel, rank_tol, chunk)
+
+
+def _build_basis(pre, h, kernel, rank_tol, chunk):
     from .proxy import proxy_rows
     from .rigidity import bending_rows, rest_edges
 

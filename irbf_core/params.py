@@ -55,8 +55,9 @@ class IRBFParams:
     The defaults were chosen by measurement (``docs/parameters.md``): sweeps on the survey
     (``benchmarks/sweep.py``), part isolation (``benchmarks/isolation.py``). Meshes of more
     than ``proxy_threshold`` vertices are displayed through about ``proxy_size`` proxies
-    (:mod:`irbf_core.proxy`); 0 turns proxies off. :data:`INVALIDATES` says what a change of
-    each one redoes.
+    (:mod:`irbf_core.proxy`), and those of more than 200k triangles run the geometric steps on
+    a decimated copy (:func:`irbf_core.precompute.support_surface`); 0 turns both off.
+    :data:`INVALIDATES` says what a change of each one redoes.
     """
 
     distance: str = "euclidean"

@@ -16,6 +16,7 @@ import numba
 import numpy as np
 from scipy import ndimage
 
+from ..surface_queries import shared_trees
 from ..volume import InteriorGrid, winding_number_inside, winding_number_inside_along
 from .euclidean import pairwise_distances
 
@@ -708,6 +709,10 @@ class DetourDistance:
         spheres that see it stand in (:class:`SphereRoutes`). ``detour_at`` (n, 3): where to
         sample the grid's detour field instead of at the points (:func:`surface_inset`); the
         straight part and the choice between grid and spheres stay at the points."""
+        with shared_trees():  # the inside tests and ray casts below ask one surface's trees
+            return self._distances(points, detour_at)
+
+    def _distances(self, points, detour_at):
         P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         Q = P if detour_at is None else np.asarray(detour_at, dtype=np.float64).reshape(-1, 3)
         out = pairwise_distances(P, self.centers) + self.domain.sample(self.fields, Q, grow=False)
