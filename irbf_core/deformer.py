@@ -61,7 +61,9 @@ class Deformer:
         The surface whose inside is filled (user's frame), when ``V`` are points that are not
         a mesh's vertices: a point cloud's reconstructed surface
         (:func:`irbf_core.objects.load_object` makes it), a tetrahedral mesh's boundary.
-        ``F`` is then None (or the triangles to keep). None: the mesh (V, F) itself.
+        ``F`` is then None (or the triangles to keep). None: the mesh (V, F) itself, or its
+        decimation for a large mesh displayed through a proxy
+        (:func:`irbf_core.precompute.support_surface`).
 
     Attributes
     ----------

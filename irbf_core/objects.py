@@ -4,7 +4,7 @@ Each kind comes with the points that are posed and the support surface whose ins
 pipeline fills (:mod:`irbf_core.precompute`)::
 
     kind     posed points        support surface                     written back as
-    mesh     its vertices        the mesh itself                     a mesh (OBJ PLY OFF STL GLB)
+    mesh     its vertices        the mesh itself (decimated if huge) a mesh (OBJ PLY OFF STL GLB)
     cloud    its points          the surface the points enclose      a cloud, normals turned
     volume   every tet vertex    the tetrahedra's boundary           the same tetrahedra
 

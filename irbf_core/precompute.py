@@ -16,8 +16,9 @@ encloses, the tetrahedra's boundary) with ``support=(Vs, Fs)``; its points are t
 posed. A mesh displayed through a proxy (:func:`uses_proxy`) whose triangles outnumber
 :data:`SUPPORT_FACES` gets a quadric-decimated copy of itself as support
 (:func:`support_surface`): spheres, grid and distances are sized to parts and voxels, not to
-triangles, and on millions of triangles every nearest-point and inside query costs more. A flat mesh is handled in a frame that turns its plane onto z = 0, with its spheres on
-the plane (:mod:`irbf_core.flat`).
+triangles, and on millions of triangles every nearest-point and inside query costs more. A
+flat mesh is handled in a frame that turns its plane onto z = 0, with its spheres on the plane
+(:mod:`irbf_core.flat`).
 """
 from __future__ import annotations
 
@@ -45,7 +46,8 @@ CHUNK = 65536
 #: 150 centres from 200k candidates are as well spread as from millions, at a tenth the cost.
 FPS_CANDIDATES = 200_000
 #: A mesh displayed through a proxy and of more triangles than this runs the geometric steps
-#: on a decimated copy of this many (the spheres' medial balls already used such a copy).
+#: on a decimated copy of this many (the size :data:`~irbf_core.spheres.MEDIAL_FACES` gives
+#: the spheres' medial balls).
 SUPPORT_FACES = MEDIAL_FACES
 #: The stages of :func:`precompute` with their relative cost, for one progress bar.
 STAGES = [("volume", 2), ("spheres", 2), ("centers", 1), ("distances", 4), ("basis", 1)]
@@ -95,7 +97,7 @@ class ShapeStage:
         """The stage as a dict of plain arrays (its cache entry)."""
         arrays = {**self.grid.to_arrays(), "sphere_centers": self.spheres.centers,
                   "sphere_radii": self.spheres.radii, "centers": self.centers}
-        if self.support_V is not None:  # a decimated support is not recomputed on load
+        if self.support_V is not None:  # so that a decimated support is not made again on load
             arrays.update(support_V=self.support_V, support_F=self.support_F)
         if self.proxy is not None:
             arrays.update(self.proxy.to_arrays())
@@ -111,10 +113,10 @@ class ShapeStage:
         proxy = Proxy.from_arrays(arrays) if "proxy_ids" in arrays else None
         if proxy is not None and proxy.nearest.shape[0] != V.shape[0]:
             raise ValueError("the cached proxy is for another vertex count")
-        if "support_V" in arrays:
-            support_V, support_F = np.asarray(arrays["support_V"]), np.asarray(arrays["support_F"])
-        elif support is not None:
+        if support is not None:
             support_V, support_F = frame.to_unit(support[0]), support[1]
+        elif "support_V" in arrays:  # made by support_surface
+            support_V, support_F = np.asarray(arrays["support_V"]), np.asarray(arrays["support_F"])
         else:
             support_V = support_F = None
         return ShapeStage(
@@ -247,11 +249,22 @@ def uses_proxy(n_vertices, params):
 
 
 def support_surface(Vn, F, params):
-    """The support surface a mesh (Vn (n, 3), F (f, 3)) gets when none is given: None (the mesh
-    itself), or, for a mesh displayed through a proxy with more than :data:`SUPPORT_FACES`
-    triangles, its quadric decimation to that many, without holes where the mesh has none.
+    """The support surface a mesh gets when none is given.
 
-    Returns ``(Vs (s, 3), Fs (t, 3))`` or None.
+    Parameters
+    ----------
+    Vn : (n, 3) float64 array
+        Vertices in the unit frame.
+    F : (f, 3) int64 array
+    params : IRBFParams
+        Its ``proxy_threshold`` and ``proxy_size`` decide whether the mesh uses a proxy.
+
+    Returns
+    -------
+    (Vs (s, 3), Fs (t, 3)) or None
+        None (the mesh itself) unless the mesh is displayed through a proxy and has more than
+        :data:`SUPPORT_FACES` triangles; then its quadric decimation to that many, unit frame,
+        without holes when the mesh is closed.
     """
     if not F.size or F.shape[0] <= SUPPORT_FACES or not uses_proxy(Vn.shape[0], params):
         return None
@@ -277,7 +290,8 @@ def precompute(V, F, params, progress=None, density=None, support=None):
     density : (n,) float array or None
         Per-vertex centre density for ``sampling="adaptive"``.
     support : (Vs (s, 3), Fs (t, 3)) or None
-        The surface the geometric steps run on, user's frame; None: the mesh (V, F).
+        The surface the geometric steps run on, user's frame; None: the mesh (V, F), or
+        :func:`support_surface` for a large mesh displayed through a proxy.
 
     Returns
     -------
@@ -300,8 +314,8 @@ def precompute_shape(V, F, params, progress=None, density=None, support=None):
     Vn = frame.to_unit(V)
     t = clock()
     progress.report("volume", 0.0)
-    given = support is not None
-    if given:
+    support_given = support is not None
+    if support_given:
         support = frame.to_unit(support[0]), support[1]
     else:
         support = support_surface(Vn, F, p)
@@ -326,7 +340,7 @@ def precompute_shape(V, F, params, progress=None, density=None, support=None):
 
     t = clock()
     progress.report("centers", 0.0)
-    if given and p.sampling == "random":
+    if support_given and p.sampling == "random":
         centers = sample_centers(Sn, SF, p.n_centers, p.sampling, seed=p.seed)
     else:
         centers = sample_centers(Vn, F, p.n_centers, p.sampling, density=density, seed=p.seed,
@@ -389,6 +403,9 @@ def precompute_key(V, F, params, density=None, support=None):
     settings = {**params.precompute_settings(), "density": extra}
     if support is not None:
         settings["support"] = mesh_hash(*support)
+    elif np.asarray(F).size and np.asarray(F).shape[0] > SUPPORT_FACES \
+            and uses_proxy(np.asarray(V).shape[0], params):
+        settings["support_faces"] = SUPPORT_FACES  # the decimated support's size
     if shape_frame(V).rotation is not None:
         settings["flat"] = 1  # the flat shape's frame and spheres on its plane
     return cache_key(V, F, settings)

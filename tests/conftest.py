@@ -43,12 +43,17 @@ def capsule_deformer(capsule_mesh):
     return Deformer(V, F, IRBFParams(n_centers=60, grid_resolution=40))
 
 
+#: The headless window of the tests (:func:`egl`), and a desktop's (:func:`desktop_window`).
+HEADLESS_WINDOW = (640, 360)
+DESKTOP_WINDOW = (1280, 720)
+
+
 @pytest.fixture(scope="session")
 def egl():
-    """Polyscope initialised once on its headless EGL backend (Mesa), 640x360; skips the
-    test where headless OpenGL is unavailable. Mesa draws on the CPU, so a frame costs in
-    proportion to its pixels; a test of the layout sets a desktop-sized window while it
-    looks (``desktop_window``)."""
+    """Polyscope initialised once on its headless EGL backend (Mesa), at
+    :data:`HEADLESS_WINDOW`; skips the test where headless OpenGL is unavailable. Mesa draws
+    on the CPU, so a frame costs in proportion to its pixels; a test of the layout sets a
+    desktop-sized window while it looks (:func:`desktop_window`)."""
     ps = pytest.importorskip("polyscope")
     try:
         ps.set_allow_headless_backends(True)
@@ -56,20 +61,20 @@ def egl():
             ps.init("openGL3_egl")
     except Exception as exc:  # Polyscope raises a plain RuntimeError without EGL
         pytest.skip(f"headless OpenGL unavailable: {exc}")
-    ps.set_window_size(640, 360)
+    ps.set_window_size(*HEADLESS_WINDOW)
     # frame_tick would otherwise skip callbacks that come faster than the display rate.
     ps.set_frame_tick_limit_fps_mode("ignore_limits")
     return ps
 
 
 @contextlib.contextmanager
-def desktop_window(ps, size=(1280, 720)):
+def desktop_window(ps, size=DESKTOP_WINDOW):
     """The headless window at a desktop size inside the block, then back to the small one."""
     ps.set_window_size(*size)
     try:
         yield
     finally:
-        ps.set_window_size(640, 360)
+        ps.set_window_size(*HEADLESS_WINDOW)
 
 
 def end_handles(V, fraction=0.1):

@@ -7,7 +7,7 @@ from irbf_core import save_mesh
 from irbf_core.shapes import tuning_fork
 from irbf_editor import panels
 
-from conftest import desktop_window
+from conftest import DESKTOP_WINDOW, desktop_window
 
 ps = pytest.importorskip("polyscope")
 
@@ -152,7 +152,7 @@ def test_the_camera_frames_the_shape_in_the_space_the_panels_leave(view):
         panel = view.layout.panel
     shape = np.abs(img[..., :3] - img[2, -3, :3]).sum(axis=2) > 40
     ys, xs = np.nonzero(shape)
-    assert img.shape[:2] == (720, 1280)
+    assert img.shape[:2] == DESKTOP_WINDOW[::-1]
     assert xs.min() >= panel[0] + panel[2]  # nothing behind the panel
     assert ys.max() <= y + h  # nor behind the timeline
     assert abs(0.5 * (xs.min() + xs.max()) - (x + w / 2)) < 0.1 * w

@@ -51,6 +51,14 @@ def test_a_small_or_directly_displayed_mesh_keeps_its_own_surface(small_support)
     assert precompute.precompute_shape(V, F, direct).support_V is None
 
 
+def test_a_given_support_is_used_as_it_is(small_support):
+    V, F = fine_capsule()  # a cloud of the capsule's vertices, the capsule as its support
+    shape = precompute.precompute_shape(V, np.zeros((0, 3), dtype=np.int64), PARAMS,
+                                        support=(V, F))
+    assert np.array_equal(shape.support_F, F)
+    assert shape.support_V.shape == V.shape
+
+
 def bent(deformer, V):
     low, high = end_handles(V)
     T = np.eye(4)
