@@ -248,6 +248,13 @@ def uses_proxy(n_vertices, params):
     return 0 < params.proxy_threshold < n_vertices and params.proxy_size < n_vertices
 
 
+def decimates_support(n_vertices, n_faces, params):
+    """Whether a mesh of ``n_vertices`` and ``n_faces`` triangles gets a decimated support
+    (:func:`support_surface`): displayed through a proxy, with more than :data:`SUPPORT_FACES`
+    triangles."""
+    return n_faces > SUPPORT_FACES and uses_proxy(n_vertices, params)
+
+
 def support_surface(Vn, F, params):
     """The support surface a mesh gets when none is given.
 
@@ -266,7 +273,7 @@ def support_surface(Vn, F, params):
         :data:`SUPPORT_FACES` triangles; then its quadric decimation to that many, unit frame,
         without holes when the mesh is closed.
     """
-    if not F.size or F.shape[0] <= SUPPORT_FACES or not uses_proxy(Vn.shape[0], params):
+    if not F.size or not decimates_support(Vn.shape[0], F.shape[0], params):
         return None
     from .shapes import decimate
     from .topology import boundary_edge_count
@@ -403,8 +410,7 @@ def precompute_key(V, F, params, density=None, support=None):
     settings = {**params.precompute_settings(), "density": extra}
     if support is not None:
         settings["support"] = mesh_hash(*support)
-    elif np.asarray(F).size and np.asarray(F).shape[0] > SUPPORT_FACES \
-            and uses_proxy(np.asarray(V).shape[0], params):
+    elif np.asarray(F).size and decimates_support(len(V), len(F), params):
         settings["support_faces"] = SUPPORT_FACES  # the decimated support's size
     if shape_frame(V).rotation is not None:
         settings["flat"] = 1  # the flat shape's frame and spheres on its plane

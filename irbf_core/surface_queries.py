@@ -4,8 +4,8 @@ libigl's one-shot functions build a tree for every call: 0.15-0.25 s on the arma
 triangles, and a grid method's precomputation asks the same surface two dozen times. Inside
 :func:`shared_trees` each surface's trees are built once and kept until the block ends (the
 precomputation opens one, and so do each evaluation of a grid distance and the basis); outside
-it every call builds its own, so nothing is held longer than the work that needs it. The answers are the same either way, to the bit
-(``tests/test_surface_queries.py``).
+it every call builds its own, so nothing is held longer than the work that needs it. The
+answers are the same either way, to the bit (``tests/test_surface_queries.py``).
 """
 from __future__ import annotations
 
