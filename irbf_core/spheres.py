@@ -31,7 +31,7 @@ import numpy as np
 from scipy import ndimage
 
 from .errors import IRBFError
-from .surface_queries import first_hits, nearest_points, shared_trees, winding_numbers
+from .surface_queries import nearest_points, shared_trees, winding_numbers
 from .volume import InteriorGrid, unsigned_distance, winding_number_inside
 
 SPHERE_METHODS = ("packing", "skeleton")
@@ -219,10 +219,9 @@ def medial_samples(V, F, count=SURFACE_SAMPLES, seed=0):
     """:class:`MedialSamples` of a closed (or nearly closed) surface.
 
     Inward is the side of each sample whose generalised winding number is larger, so
-    orientation does not matter. Each ball starts at half the length of the inward ray to the
-    surface beyond (no medial ball there is larger; as large as the shape where the ray hits
-    nothing) and shrinks to the ball tangent at the sample through the surface point nearest
-    its centre, until nothing is nearer than its radius (or the separation angle says noise). Balls whose centre ends outside
+    orientation does not matter. Each ball starts as large as the shape and shrinks to the
+    ball tangent at the sample through the surface point nearest its centre, until nothing is
+    nearer than its radius (or the separation angle says noise). Balls whose centre ends outside
     the shape (through a hole) are dropped.
     """
     with shared_trees():  # one nearest-point tree for every shrinking step
@@ -241,13 +240,6 @@ def _medial_samples(V, F, count, seed):
     r = np.full(P.shape[0], start)
     touch = P.copy()
     active = np.flatnonzero(np.linalg.norm(N, axis=1) > 0)
-    # The surface point a ray along the inward normal first hits lies on the boundary of the
-    # ball of half that length and inside every larger ball tangent there, so the medial ball
-    # is no larger: starting from it skips the shrinking steps whose centres sit near the
-    # medial axis, each of which visits most triangles of a round part.
-    face, t_hit = first_hits(V, F, P[active] + eps * inward[active], inward[active])
-    hit = (face >= 0) & np.isfinite(t_hit) & (t_hit > 0)
-    r[active[hit]] = np.minimum(start, 0.5 * (t_hit[hit] + eps))
     d2_last = np.full(P.shape[0], np.inf)  # squared distance from each ball's last centre
     cos_min = np.cos(np.deg2rad(MIN_SEPARATION_DEGREES))
     for _ in range(SHRINK_ITERATIONS):

@@ -111,14 +111,14 @@ def test_a_round_part_is_filled_to_the_floor_beyond_its_one_medial_ball():
 
 def test_a_torus_is_as_thick_as_its_tube_everywhere():
     # Every inscribed ball of a torus tangent to its surface has the tube's radius, whether the
-    # point faces the hole or away from it. The shrinking starts from half the inward ray's
-    # length to the opposite side, which must bound the ball from above on both sides.
+    # point faces the hole or away from it; a ball stopped by the separation angle is smaller,
+    # and the thickness (the largest ball touching the point) restores the tube's radius.
     from irbf_core.spheres import medial_samples
 
     m = trimesh.creation.torus(major_radius=1.0, minor_radius=0.25, major_sections=96, minor_sections=48)
     s = medial_samples(np.asarray(m.vertices), np.asarray(m.faces), count=4000, seed=3)
     error = np.abs(s.thickness / 0.25 - 1.0)
-    assert np.max(error) < 0.04 and np.median(error) < 0.01  # measured 0.031 and 0.0047
+    assert np.max(error) < 0.04 and np.median(error) < 0.01  # measured 0.032 and 0.0042
     # Ball centres stay inside, within the tube around the core circle.
     core = np.hypot(np.hypot(s.centers[:, 0], s.centers[:, 1]) - 1.0, s.centers[:, 2])
     assert np.all(core < 0.25)
