@@ -631,41 +631,59 @@ def route_through_spheres(values, centers, domain, spheres, V, F):
         pairs, gap = pairs[clear], gap[clear]
     else:
         gap = np.zeros(0)
-    # Graph of the spheres plus one source node (index nb) whose edges carry each centre's
-    # entry lengths: only those change from centre to centre.
-    rows = np.concatenate([pairs[:, 0], pairs[:, 1], np.full(nb, nb)]) if pairs.size else np.full(nb, nb)
-    cols = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(nb)]) if pairs.size else np.arange(nb)
-    D = np.empty((m, nb), dtype=np.float32)
-    order = np.argsort(vb, kind="stable")
-    vb, vi, vlen = vb[order], vi[order], vlen[order]
-    starts = np.searchsorted(vb, np.arange(nb))
-    has_voxel = np.diff(np.append(starts, vb.size)) > 0
-    # The contacts grouped by voxel too, for the per-voxel minimum of the paths back by
-    # np.minimum.reduceat over sorted groups (np.minimum.at is unbuffered and slow).
-    by_voxel = np.argsort(vi, kind="stable")
-    voxels, voxel_starts = np.unique(vi[by_voxel], return_index=True)
-    for j in range(m):
-        entry = np.full(nb, np.inf)
-        if vb.size:
-            via = values[j, vi] + vlen
-            reduced = np.minimum.reduceat(via, np.minimum(starts, vb.size - 1))
-            entry[has_voxel] = reduced[has_voxel]
-        mine = ci == j
-        np.minimum.at(entry, cb[mine], clen[mine])
-        finite = np.isfinite(entry)
-        if not finite.any():
-            D[j] = np.inf
-            continue
-        weights = np.concatenate([gap, gap, np.where(finite, entry, 0.0)]) if pairs.size else \
-            np.where(finite, entry, 0.0)
-        keep = np.concatenate([np.ones(2 * gap.size, bool), finite]) if pairs.size else finite
-        graph = sp.csr_matrix((weights[keep] + 1e-30, (rows[keep], cols[keep])), shape=(nb + 1, nb + 1))
-        D[j] = dijkstra(graph, directed=True, indices=nb)[:nb]
-        if vb.size:  # voxels cut off from the front take the path through the spheres
-            reach = D[j, vb[by_voxel]].astype(np.float64) + vlen[by_voxel]
-            best = np.minimum.reduceat(reach, voxel_starts)
-            values[j, voxels] = np.minimum(values[j, voxels], best)
+    # Each centre's entry length into every sphere: the shortest grid path to a voxel the
+    # sphere sees plus the segment from there, or the centre's own segment to the sphere.
+    entry = _entry_lengths(np.ascontiguousarray(values), vb, vi, vlen, nb)
+    if ci.size:
+        np.minimum.at(entry, (ci, cb), clen)
+    # One graph for all centres: the spheres plus one source node per centre (nb + j) whose
+    # edges carry that centre's entry lengths. No edge enters a source, so no path from one
+    # centre passes through another's, and one Dijkstra call gives every centre's paths.
+    finite = np.isfinite(entry)
+    src_j, src_b = np.nonzero(finite)
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1], nb + src_j]) if pairs.size else nb + src_j
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0], src_b]) if pairs.size else src_b
+    weights = np.concatenate([gap, gap, entry[src_j, src_b]]) if pairs.size else entry[src_j, src_b]
+    graph = sp.csr_matrix((weights + 1e-30, (rows, cols)), shape=(nb + m, nb + m))
+    D = np.full((m, nb), np.inf, dtype=np.float32)
+    sources = np.flatnonzero(finite.any(axis=1))
+    if sources.size:
+        D[sources] = dijkstra(graph, directed=True, indices=nb + sources)[:, :nb]
+    # Voxels cut off from a centre's front take the path through the spheres.
+    _route_back(values, D, vb, vi, vlen)
     return SphereRoutes(C, medial, D)
+
+
+@numba.njit(cache=True)
+def _entry_lengths(values, vb, vi, vlen, nb):
+    """``out[j, b]`` (m, nb): the least ``values[j, vi[c]] + vlen[c]`` over the contacts c of
+    sphere ``b = vb[c]`` (inf for a sphere without contacts). A centre's row of ``values``
+    stays in cache while its contacts are visited."""
+    m = values.shape[0]
+    out = np.full((m, nb), np.inf)
+    for j in range(m):
+        for c in range(vb.shape[0]):
+            x = np.float64(values[j, vi[c]]) + vlen[c]
+            if x < out[j, vb[c]]:
+                out[j, vb[c]] = x
+    return out
+
+
+@numba.njit(cache=True)
+def _route_back(values, D, vb, vi, vlen):
+    """``values[j, v] = min(values[j, v], D[j, vb[c]] + vlen[c])`` over the contacts c of
+    voxel ``v = vi[c]``, in place (the minimum taken in float64, then rounded once)."""
+    m, nu = values.shape
+    best = np.empty(nu)
+    for j in range(m):
+        best[:] = np.inf
+        for c in range(vb.shape[0]):
+            x = np.float64(D[j, vb[c]]) + vlen[c]
+            if x < best[vi[c]]:
+                best[vi[c]] = x
+        for v in range(nu):
+            if best[v] < values[j, v]:
+                values[j, v] = best[v]
 
 
 class DetourDistance:
