@@ -7,7 +7,9 @@ Meshes are the armadillo decimated or loop-subdivided (``benchmarks/_meshes.py``
 measurement runs in its own process, so that its peak memory (resident set) is its own.
 
 A frame is what the editor does each time a gizmo moves: ``solve`` at 10 local/global
-iterations (warm-started from the previous frame) plus the display positions of every vertex.
+iterations (warm-started from the previous frame) plus the display positions of every vertex,
+inside the editor's thread limits (``single_threaded``: BLAS and the solve's kernels on one
+thread; the display through proxies on every core).
 Above 300k vertices the display goes through 25k proxies (``irbf_core/proxy.py``; its error is
 printed by ``benchmarks/proxy_error.py``). libigl's ARAP is ``igl.arap_precomputation`` /
 ``igl.arap_solve`` with ``max_iter = 1``. Handles: the lowest 3% of the vertices (along the
@@ -42,7 +44,7 @@ def moved(V, axis, k):
 
 
 def bench_irbf(V, F, frames, proxy_threshold=None):
-    from irbf_core import Deformer, Handle, IRBFParams
+    from irbf_core import Deformer, Handle, IRBFParams, single_threaded
 
     fixed, moving, axis = handle_sets(V)
     t = time.perf_counter()
@@ -53,13 +55,15 @@ def bench_irbf(V, F, frames, proxy_threshold=None):
     d.solve(10)  # compiles the kernels, factors
     d.display_vertices()
     solve, evaluate = [], []
-    for k in range(frames):
-        d.set_handles([Handle(fixed), Handle(moving, moved(V, axis, k))])
-        t0 = time.perf_counter()
-        d.solve(10)
-        t1 = time.perf_counter()
-        d.display_vertices()
-        t2 = time.perf_counter()
+    transforms = [moved(V, axis, k) for k in range(frames)]
+    for T in transforms:
+        d.set_handles([Handle(fixed), Handle(moving, T)])
+        with single_threaded():  # the thread limits of EditorModel.step
+            t0 = time.perf_counter()
+            d.solve(10)
+            t1 = time.perf_counter()
+            d.display_vertices()
+            t2 = time.perf_counter()
         solve.append(t1 - t0)
         evaluate.append(t2 - t1)
     return {"precompute": precompute, "solve": float(np.median(solve)),

@@ -37,7 +37,7 @@ from .rigidity import octahedron_weights
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
 from .solver import (AndersonHistory, energy, group_constraint_terms, group_moments, group_targets,
                      rigidity_system, solver_precompute, solver_solve)
-from .threads import single_threaded
+from .threads import numba_on_every_core, single_threaded
 
 
 class Deformer:
@@ -411,8 +411,9 @@ class Deformer:
             self._Vn32 = self.Vn.astype(np.float32)
         # The frame change is in X; the proxies' offsets stay in the unit frame, which is
         # where the Jacobian rows differentiate.
-        return display_positions(self._Vn32, X[:3], X[3], self.proxy, self.basis.proxy_T,
-                                 X[AFFINE_ROWS:])
+        with numba_on_every_core():  # memory-bound passes over every vertex
+            return display_positions(self._Vn32, X[:3], X[3], self.proxy, self.basis.proxy_T,
+                                     X[AFFINE_ROWS:])
 
     def evaluate(self, points, chunk=CHUNK):
         """Deform any points (k, 3) of the user's frame (another mesh, a point cloud) with the

@@ -18,8 +18,16 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from .threads import numba_on_every_core
+
 #: Largest magnitude of the int16 codes.
 CODE_MAX = 32767
+#: Codes from this size up are read by every core, each core a contiguous share of the
+#: vertices (its share of the output then stays in its own cache). Alternating idle and beside
+#: one busy process, 135 rows (docs/changelog.md, 2026-12-18): 86k vertices 11.1 -> 4.3 ms idle,
+#: 10.5 -> 11.0 ms busy; 173k 23.9 -> 9.2 and 22.8 -> 23.4 ms; but 43k (11.7 MB) busy 4.6 ->
+#: 7.9 ms, where waiting for the busy core costs more than the work it takes.
+PARALLEL_CODE_BYTES = 20_000_000
 
 
 @dataclass
@@ -70,7 +78,12 @@ def quantized_positions(rows, X):
     X = np.asarray(X, dtype=np.float64)
     k = rows.affine.shape[0]
     out = X[:k].T.astype(np.float32) @ rows.affine  # (3, n)
-    _accumulate(rows.codes, (X[k:] * rows.scale[:, None]).astype(np.float32), out)
+    coefficients = (X[k:] * rows.scale[:, None]).astype(np.float32)
+    if rows.codes.nbytes >= PARALLEL_CODE_BYTES:
+        with numba_on_every_core():
+            _accumulate_shares(rows.codes, coefficients, out, numba.get_num_threads())
+    else:
+        _accumulate(rows.codes, coefficients, out)
     return out.T
 
 
@@ -86,3 +99,22 @@ def _accumulate(codes, coefficients, out):
             out[0, v] += c0 * q
             out[1, v] += c1 * q
             out[2, v] += c2 * q
+
+
+@numba.njit(cache=True, parallel=True)
+def _accumulate_shares(codes, coefficients, out, parts):
+    """:func:`_accumulate` with the vertices cut into ``parts`` contiguous shares, one per
+    thread; each vertex sums its rows in the same order, so the result is the same to the bit."""
+    r, n = codes.shape
+    size = (n + parts - 1) // parts
+    for p in numba.prange(parts):
+        s, e = p * size, min(n, (p + 1) * size)
+        o0, o1, o2 = out[0, s:e], out[1, s:e], out[2, s:e]
+        for k in range(r):
+            c0, c1, c2 = coefficients[k, 0], coefficients[k, 1], coefficients[k, 2]
+            row = codes[k, s:e]
+            for v in range(e - s):
+                q = np.float32(row[v])
+                o0[v] += c0 * q
+                o1[v] += c1 * q
+                o2[v] += c2 * q

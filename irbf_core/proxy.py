@@ -220,9 +220,10 @@ def display_positions(points, A, t, proxy, rows_T, a):
     a : (r, 3) array
         RBF coefficients (reduced) of the frame.
 
-    Both passes run on every core without BLAS: OpenBLAS threads still spinning from the
+    Both passes are numba kernels without BLAS: OpenBLAS threads still spinning from the
     solve would halve the speed of a numba kernel next to them (measured 26 ms against 8 ms
-    for the vertex pass on a million vertices).
+    for the vertex pass on a million vertices). They use as many threads as numba is given;
+    :meth:`irbf_core.Deformer.display_vertices` gives them every core, inside a frame too.
     """
     values = np.empty((3, rows_T.shape[1]), dtype=np.float32)
     _proxy_values(np.asarray(a, np.float32), rows_T, values)

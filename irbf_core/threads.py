@@ -8,7 +8,9 @@ everything a frame does (a new handle set's factorisation, the iterations, the d
 inside :func:`single_threaded`: BLAS limited to the calling thread (threadpoolctl) and numba's
 parallel kernels to one thread, which also keeps the two thread pools from fighting.
 Setting the limits costs about half a millisecond, so a frame sets them once: nested
-:func:`single_threaded` blocks cost nothing.
+:func:`single_threaded` blocks cost nothing. One exception: the display of a mesh through
+proxies streams tens of megabytes, so its numba passes run on every core
+(:func:`numba_on_every_core`) while BLAS stays limited.
 """
 from __future__ import annotations
 
@@ -55,4 +57,22 @@ def single_threaded():
             yield
     finally:
         _state.depth = 0
+        numba.set_num_threads(previous)
+
+
+@contextlib.contextmanager
+def numba_on_every_core():
+    """Let numba's parallel kernels use every core, inside a :func:`single_threaded` block too
+    (BLAS keeps its limit). For the display of a mesh through proxies, whose two passes
+    stream 50-100 MB a frame: on a million vertices they take 68-70 ms on one core and 36 ms
+    on two, and 75 against 59-69 ms beside a busy process (docs/changelog.md, 2026-12-18).
+    The small kernels of a frame stay on one thread, where waiting for a busy core costs more
+    than the second core gives."""
+    import numba
+
+    previous = numba.get_num_threads()
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    try:
+        yield
+    finally:
         numba.set_num_threads(previous)

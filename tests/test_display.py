@@ -69,3 +69,36 @@ def test_a_bent_shape_is_drawn_within_a_tenth_of_a_pixel(capsule_deformer, capsu
     # 1e-4 of the diagonal: a tenth of a pixel when the shape fills a 1000-pixel window.
     assert np.abs(d.display_vertices() - d.vertices()).max() < 1e-4 * diag
     d.reset_pose()
+
+
+def test_large_rows_are_read_by_every_core_with_the_same_result(monkeypatch):
+    # Above PARALLEL_CODE_BYTES the vertices are cut into one share per core; each vertex
+    # sums its rows in the same order, so the picture is the same to the bit, at any count.
+    import numba
+
+    import irbf_core.display as display
+
+    rows = random_rows(4, r=40, n=10_001)  # a count of vertices no share count divides
+    X = np.random.default_rng(5).normal(size=(rows.shape[0], 3))
+    q = quantize_rows(rows)
+    one_pass = quantized_positions(q, X)
+    coefficients = (X[4:] * q.scale[:, None]).astype(np.float32)
+    for parts in (1, 2, 3, 7):
+        out = X[:4].T.astype(np.float32) @ q.affine
+        display._accumulate_shares(q.codes, coefficients, out, parts)
+        assert np.array_equal(out.T, one_pass)
+    threads = []
+    real = display._accumulate_shares
+
+    def recording(*args):
+        threads.append((numba.get_num_threads(), args[-1]))
+        return real(*args)
+
+    monkeypatch.setattr(display, "PARALLEL_CODE_BYTES", 0)
+    monkeypatch.setattr(display, "_accumulate_shares", recording)
+    from irbf_core import single_threaded
+
+    with single_threaded():  # inside a frame's limits, the large display still gets the cores
+        shared = quantized_positions(q, X)
+    assert threads == [(numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)]
+    assert np.array_equal(shared, one_pass)

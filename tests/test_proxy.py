@@ -76,6 +76,31 @@ def test_display_on_proxies_follows_the_exact_map(posed):
     assert err.max() < 2e-3 and err.mean() < 2e-4
 
 
+
+def test_the_display_on_proxies_uses_every_core_inside_a_frame(posed, monkeypatch):
+    # A frame limits BLAS and numba to one thread; the proxies' display streams every vertex
+    # and is memory-bound, so its kernels get every core back, and the frame's limit after.
+    import numba
+
+    import irbf_core.deformer as deformer
+    from irbf_core import single_threaded
+
+    V, F, d = posed
+    seen = []
+
+    def recording(*args):
+        seen.append(numba.get_num_threads())
+        return real(*args)
+
+    real = deformer.display_positions
+    monkeypatch.setattr(deformer, "display_positions", recording)
+    with single_threaded():
+        shown = d.display_vertices()
+        assert numba.get_num_threads() == 1
+    assert seen == [numba.config.NUMBA_NUM_THREADS]
+    monkeypatch.undo()
+    assert np.array_equal(shown, d.display_vertices())
+
 def test_vertices_on_a_proxy_are_the_exact_map(posed):
     V, F, d = posed
     assert np.allclose(d.vertices(), d.evaluate(V), atol=1e-12)
