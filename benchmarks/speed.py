@@ -9,7 +9,7 @@ measurement runs in its own process, so that its peak memory (resident set) is i
 A frame is what the editor does each time a gizmo moves: ``solve`` at 10 local/global
 iterations (warm-started from the previous frame) plus the display positions of every vertex,
 inside the editor's thread limits (``single_threaded``: BLAS and the solve's kernels on one
-thread; the display through proxies on every core).
+thread; the display of a large mesh on every core: ``irbf_core.threads``).
 Above 300k vertices the display goes through 25k proxies (``irbf_core/proxy.py``; its error is
 printed by ``benchmarks/proxy_error.py``). libigl's ARAP is ``igl.arap_precomputation`` /
 ``igl.arap_solve`` with ``max_iter = 1``. Handles: the lowest 3% of the vertices (along the

@@ -24,7 +24,7 @@ import numpy as np
 
 from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients,
                     normalized_rbf)
-from .display import quantize_rows, quantized_positions
+from .display import _accumulate_shares, quantize_rows, quantized_positions
 from .errors import IRBFError
 from .handles import check_handles
 from .mesh_io import validate_mesh
@@ -513,6 +513,8 @@ def warm_kernels():
     display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),
                       np.zeros((2, 3)))
     quantized_positions(quantize_rows(np.ones((6, 4), np.float32)), np.zeros((6, 3)))
+    _accumulate_shares(np.ones((2, 4), np.int16), np.zeros((2, 3), np.float32),
+                       np.zeros((3, 4), np.float32), 1)  # the display of 20 MB of codes up
     for dtype in (np.float32, np.float64):  # a new handle set's rows, from either precision
         normalized_rbf(np.ones((2, 3), dtype), 0.2)
     return time.perf_counter() - t

@@ -18,15 +18,17 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from .threads import numba_on_every_core
+from .threads import numba_on_every_core, parallel_calls_are_safe
 
 #: Largest magnitude of the int16 codes.
 CODE_MAX = 32767
 #: Codes from this size up are read by every core, each core a contiguous share of the
-#: vertices (its share of the output then stays in its own cache). Alternating idle and beside
-#: one busy process, 135 rows (docs/changelog.md, 2026-12-18): 86k vertices 11.1 -> 4.3 ms idle,
-#: 10.5 -> 11.0 ms busy; 173k 23.9 -> 9.2 and 22.8 -> 23.4 ms; but 43k (11.7 MB) busy 4.6 ->
-#: 7.9 ms, where waiting for the busy core costs more than the work it takes.
+#: vertices (its share of the output then stays in its own cache). One thread against every
+#: core, 135 rows (docs/changelog.md, 2026-12-18), idle / beside one busy process: 86k vertices
+#: 11.1 -> 4.3 / 10.5 -> 11.0 ms, 173k 23.9 -> 9.2 / 22.8 -> 23.4 ms (its worst 38 -> 28 ms):
+#: a second core halves the time when it is free and costs about 5% when it is not. At 43k
+#: (11.7 MB) the busy case was 4.6 -> 7.9 ms, where waiting for the busy core costs more than
+#: the work it takes.
 PARALLEL_CODE_BYTES = 20_000_000
 
 
@@ -79,7 +81,7 @@ def quantized_positions(rows, X):
     k = rows.affine.shape[0]
     out = X[:k].T.astype(np.float32) @ rows.affine  # (3, n)
     coefficients = (X[k:] * rows.scale[:, None]).astype(np.float32)
-    if rows.codes.nbytes >= PARALLEL_CODE_BYTES:
+    if rows.codes.nbytes >= PARALLEL_CODE_BYTES and parallel_calls_are_safe():
         with numba_on_every_core():
             _accumulate_shares(rows.codes, coefficients, out, numba.get_num_threads())
     else:

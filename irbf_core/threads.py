@@ -8,9 +8,9 @@ everything a frame does (a new handle set's factorisation, the iterations, the d
 inside :func:`single_threaded`: BLAS limited to the calling thread (threadpoolctl) and numba's
 parallel kernels to one thread, which also keeps the two thread pools from fighting.
 Setting the limits costs about half a millisecond, so a frame sets them once: nested
-:func:`single_threaded` blocks cost nothing. One exception: the display of a mesh through
-proxies streams tens of megabytes, so its numba passes run on every core
-(:func:`numba_on_every_core`) while BLAS stays limited.
+:func:`single_threaded` blocks cost nothing. One exception: the display of a large mesh (through
+proxies, or 16-bit rows from 20 MB up) streams tens of megabytes, so its numba passes run on
+every core (:func:`numba_on_every_core`) while BLAS stays limited.
 """
 from __future__ import annotations
 
@@ -60,14 +60,28 @@ def single_threaded():
         numba.set_num_threads(previous)
 
 
+def parallel_calls_are_safe():
+    """Whether numba's threading layer takes parallel kernels from two Python threads at once
+    (the editor's frame and its background precomputation both run them). OpenMP and TBB do;
+    the fallback ``workqueue`` layer aborts the process instead, and so does an unknown layer
+    (no parallel kernel has run yet) count as unsafe."""
+    import numba
+
+    try:
+        return numba.threading_layer() != "workqueue"
+    except ValueError:
+        return False
+
+
 @contextlib.contextmanager
 def numba_on_every_core():
     """Let numba's parallel kernels use every core, inside a :func:`single_threaded` block too
-    (BLAS keeps its limit). For the display of a mesh through proxies, whose two passes
-    stream 50-100 MB a frame: on a million vertices they take 68-70 ms on one core and 36 ms
-    on two, and 75 against 59-69 ms beside a busy process (docs/changelog.md, 2026-12-18).
-    The small kernels of a frame stay on one thread, where waiting for a busy core costs more
-    than the second core gives."""
+    (BLAS keeps its limit): for the display of a large mesh, whose passes stream tens of
+    megabytes a frame. On a million vertices through proxies the frame took 79-81 ms with the
+    display on one core and 46 ms on two; beside a busy process 85 ms against 71-79 ms, its
+    worst frame 90-91 against 97-99 ms (docs/changelog.md, 2026-12-18). The small kernels of
+    a frame stay on one thread, where waiting for a busy core costs more than the second core
+    gives."""
     import numba
 
     previous = numba.get_num_threads()

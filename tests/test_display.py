@@ -98,7 +98,14 @@ def test_large_rows_are_read_by_every_core_with_the_same_result(monkeypatch):
     monkeypatch.setattr(display, "_accumulate_shares", recording)
     from irbf_core import single_threaded
 
+    monkeypatch.setattr(display, "parallel_calls_are_safe", lambda: True)
     with single_threaded():  # inside a frame's limits, the large display still gets the cores
         shared = quantized_positions(q, X)
+        assert numba.get_num_threads() == 1  # and the frame's limit is back after it
     assert threads == [(numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)]
     assert np.array_equal(shared, one_pass)
+    # Under a threading layer that cannot take two Python threads' kernels at once, the rows
+    # are read by the one-pass kernel instead.
+    threads.clear()
+    monkeypatch.setattr(display, "parallel_calls_are_safe", lambda: False)
+    assert np.array_equal(quantized_positions(q, X), one_pass) and threads == []

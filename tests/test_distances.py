@@ -312,3 +312,20 @@ def test_no_inset_point_at_a_sharp_rim_ends_outside():
     moved = np.linalg.norm(Q - V, axis=1) > 0
     assert moved.sum() > 0.5 * V.shape[0]
     assert np.all(winding_number_inside(V, F, Q[moved]))
+
+
+def test_the_routes_take_every_contact_and_update_the_values_in_place():
+    # The entry length into a sphere is the least over all its contacts (the last sphere with
+    # contacts included, when spheres after it have none); the way back lowers the voxels of
+    # each centre's row in place, through a transposed view too (MVC holds its rows so).
+    from irbf_core.distances.grid import _entry_lengths, _route_back
+
+    vb, vi = np.array([0, 0, 1, 1, 1]), np.array([0, 1, 2, 3, 4])
+    values = np.array([[5, 4, 3, 2, 1], [1, 9, 9, 9, 9]], dtype=np.float32)
+    entry = _entry_lengths(values, vb, vi, np.zeros(5), 3)
+    assert entry.tolist() == [[4.0, 1.0, np.inf], [1.0, 9.0, np.inf]]
+    base = np.full((5, 2), 10.0)
+    D = np.array([[1.0, 2.0, np.inf], [np.inf, np.inf, np.inf]], dtype=np.float32)
+    _route_back(base.T, D, vb, vi, np.full(5, 0.5))
+    assert base[:, 0].tolist() == [1.5, 1.5, 2.5, 2.5, 2.5]
+    assert np.all(base[:, 1] == 10.0)  # a centre that reaches no sphere changes nothing

@@ -76,7 +76,6 @@ def test_display_on_proxies_follows_the_exact_map(posed):
     assert err.max() < 2e-3 and err.mean() < 2e-4
 
 
-
 def test_the_display_on_proxies_uses_every_core_inside_a_frame(posed, monkeypatch):
     # A frame limits BLAS and numba to one thread; the proxies' display streams every vertex
     # and is memory-bound, so its kernels get every core back, and the frame's limit after.
@@ -100,6 +99,7 @@ def test_the_display_on_proxies_uses_every_core_inside_a_frame(posed, monkeypatc
     assert seen == [numba.config.NUMBA_NUM_THREADS]
     monkeypatch.undo()
     assert np.array_equal(shown, d.display_vertices())
+
 
 def test_vertices_on_a_proxy_are_the_exact_map(posed):
     V, F, d = posed

@@ -122,4 +122,8 @@ def test_a_torus_is_as_thick_as_its_tube_everywhere():
     # Ball centres stay inside, within the tube around the core circle.
     core = np.hypot(np.hypot(s.centers[:, 0], s.centers[:, 1]) - 1.0, s.centers[:, 2])
     assert np.all(core < 0.25)
-    assert np.all(s.radii <= 0.25 * 1.01)
+    # Every ball is empty: no radius exceeds its centre's distance to the surface (a ball
+    # stopped by the separation angle takes that distance, not its shrinking radius).
+    clearance = unsigned_distance(np.asarray(m.vertices), np.asarray(m.faces), s.centers)
+    assert np.all(s.radii <= clearance * (1 + 1e-9) + 1e-12)
+    assert np.any(s.radii < 0.99 * 0.25)  # some balls did stop early: the check above bites
