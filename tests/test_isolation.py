@@ -8,8 +8,8 @@ from irbf_core import Deformer, Handle, IRBFParams
 from irbf_core.shapes import touching_parts
 
 #: Bent jaws (slot 0.79 voxel) and three bent fingers (two slots of 1.03 voxels), which the
-#: grid methods keep apart. Measured leaks FMM / Heat (2026-12-17): 1.4% / 1.0% and 2.3% /
-#: 0.9%; members 11 and 14 (forks, 2.0% / 0.8% and 1.3% / 1.0%) pass too but take 1-3 min each
+#: grid methods keep apart. Measured leaks FMM / Heat (2026-12-18, commits fdce42d and
+#: 8fb2973 alike): 1.2% / 0.7% and 2.6% / 0.75%; members 11 and 14 (forks, 2.0% / 0.8% and 1.3% / 1.0%) pass too but take 1-3 min each
 #: on the 2-core VM. The bridged bars and slots of a third of a voxel still leak more (README).
 MEMBERS = [9, 16]
 
