@@ -641,9 +641,9 @@ def route_through_spheres(values, centers, domain, spheres, V, F):
     # centre passes through another's, and one Dijkstra call gives every centre's paths.
     finite = np.isfinite(entry)
     src_j, src_b = np.nonzero(finite)
-    rows = np.concatenate([pairs[:, 0], pairs[:, 1], nb + src_j]) if pairs.size else nb + src_j
-    cols = np.concatenate([pairs[:, 1], pairs[:, 0], src_b]) if pairs.size else src_b
-    weights = np.concatenate([gap, gap, entry[src_j, src_b]]) if pairs.size else entry[src_j, src_b]
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1], nb + src_j])  # pairs is (0, 2) when empty
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0], src_b])
+    weights = np.concatenate([gap, gap, entry[src_j, src_b]])
     graph = sp.csr_matrix((weights + 1e-30, (rows, cols)), shape=(nb + m, nb + m))
     D = np.full((m, nb), np.inf, dtype=np.float32)
     sources = np.flatnonzero(finite.any(axis=1))
