@@ -29,7 +29,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .distances import distance_from_arrays, make_interior_distance
+from .distances.euclidean import pairwise_distances
 from .distances.grid import surface_inset
+from .distances.repair import repair_vertex_rows
 from .flat import shape_frame, symmetric_spheres
 from .frame import UnitFrame
 from .progress import Progress
@@ -38,6 +40,7 @@ from .rigidity import structure_points
 from .sampling import sample_centers
 from .spheres import MEDIAL_FACES, Spheres, fill_spheres
 from .surface_queries import shared_trees
+from .topology import boundary_edge_count
 from .volume import InteriorGrid, vertex_normals, voxelize_interior
 
 #: Rows per chunk when the per-vertex distances are evaluated (bounds the float64 temporaries).
@@ -243,6 +246,22 @@ def vertex_detour_points(distance, Vn, F, ids):
     return surface_inset(Vn, F, domain.grid.spacing, ids)
 
 
+def repair_grid_rows(D_vertices, Vn, F, centers, spacing):
+    """Repair, in place, the rows of ``D_vertices`` (n, m) float32 that a grid method sampled
+    at the vertices of a closed surface where they break a distance's Lipschitz bound, or
+    every row of an open surface (:func:`~irbf_core.distances.repair.repair_vertex_rows`);
+    every other row is kept to the bit. Returns the
+    :class:`~irbf_core.distances.repair.RowRepair`."""
+    straight = np.empty_like(D_vertices)
+    for s in range(0, D_vertices.shape[0], CHUNK):
+        straight[s:s + CHUNK] = pairwise_distances(Vn[s:s + CHUNK], centers)
+    detours = D_vertices - straight
+    repair = repair_vertex_rows(Vn, F, detours, spacing, everywhere=boundary_edge_count(F) > 0)
+    rows = np.flatnonzero(repair.repaired)
+    D_vertices[rows] = straight[rows] + detours[rows]
+    return repair
+
+
 def uses_proxy(n_vertices, params):
     """Whether a mesh of ``n_vertices`` is displayed through a proxy with these settings."""
     return 0 < params.proxy_threshold < n_vertices and params.proxy_size < n_vertices
@@ -276,8 +295,6 @@ def support_surface(Vn, F, params):
     if not F.size or not decimates_support(Vn.shape[0], F.shape[0], params):
         return None
     from .shapes import decimate
-    from .topology import boundary_edge_count
-
     return decimate(Vn, F, SUPPORT_FACES, closed=boundary_edge_count(F) == 0)
 
 
@@ -392,6 +409,9 @@ def precompute_distances(shape, params, progress=None):
         inset = vertex_detour_points(distance, Vn, shape.F, np.arange(n_rows))
         for s in range(0, n_rows, CHUNK):
             D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK], detour_at=inset[s:s + CHUNK])
+        domain = getattr(distance, "domain", None)
+        if n_rows and shape.F.size and domain is not None:
+            repair_grid_rows(D_vertices, Vn, shape.F, centers, domain.grid.spacing)
     timings["distances"] = time.perf_counter() - t
     return Precomputation(frame=shape.frame, Vn=Vn, F=shape.F, grid=shape.grid, spheres=spheres,
                           centers=centers, distance=distance, D_plus=D_plus, D_minus=D_minus,
