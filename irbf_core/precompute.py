@@ -31,7 +31,7 @@ import numpy as np
 from .distances import distance_from_arrays, make_interior_distance
 from .distances.euclidean import pairwise_distances
 from .distances.grid import surface_inset
-from .distances.repair import repair_vertex_rows
+from .distances.repair import near_slits, repair_vertex_rows
 from .flat import shape_frame, symmetric_spheres
 from .frame import UnitFrame
 from .progress import Progress
@@ -246,17 +246,19 @@ def vertex_detour_points(distance, Vn, F, ids):
     return surface_inset(Vn, F, domain.grid.spacing, ids)
 
 
-def repair_grid_rows(D_vertices, Vn, F, centers, spacing):
+def repair_grid_rows(D_vertices, Vn, F, centers, domain):
     """Repair, in place, the rows of ``D_vertices`` (n, m) float32 that a grid method sampled
     at the vertices of a closed surface where they break a distance's Lipschitz bound, or
-    every row of an open surface (:func:`~irbf_core.distances.repair.repair_vertex_rows`);
-    every other row is kept to the bit. Returns the
+    every row of an open surface, but for the rows near a slit barrier of ``domain``
+    (:func:`~irbf_core.distances.repair.repair_vertex_rows`); every other row is kept to the
+    bit. Returns the
     :class:`~irbf_core.distances.repair.RowRepair`."""
     straight = np.empty_like(D_vertices)
     for s in range(0, D_vertices.shape[0], CHUNK):
         straight[s:s + CHUNK] = pairwise_distances(Vn[s:s + CHUNK], centers)
     detours = D_vertices - straight
-    repair = repair_vertex_rows(Vn, F, detours, spacing, everywhere=boundary_edge_count(F) > 0)
+    repair = repair_vertex_rows(Vn, F, detours, domain.grid.spacing,
+                                everywhere=boundary_edge_count(F) > 0, keep=near_slits(domain, Vn))
     rows = np.flatnonzero(repair.repaired)
     D_vertices[rows] = straight[rows] + detours[rows]
     return repair
@@ -411,7 +413,7 @@ def precompute_distances(shape, params, progress=None):
             D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK], detour_at=inset[s:s + CHUNK])
         domain = getattr(distance, "domain", None)
         if n_rows and shape.F.size and domain is not None:
-            repair_grid_rows(D_vertices, Vn, shape.F, centers, domain.grid.spacing)
+            repair_grid_rows(D_vertices, Vn, shape.F, centers, domain)
     timings["distances"] = time.perf_counter() - t
     return Precomputation(frame=shape.frame, Vn=Vn, F=shape.F, grid=shape.grid, spheres=spheres,
                           centers=centers, distance=distance, D_plus=D_plus, D_minus=D_minus,

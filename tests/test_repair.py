@@ -107,7 +107,7 @@ def test_grid_methods_repair_their_vertex_rows_and_euclidean_does_not(monkeypatc
     V, F, _ = touching_parts(9, subdivisions=3)  # a slot's end breaks the bound at some vertices
     pre = precompute_module.precompute(V, F, IRBFParams(distance="fmm", grid_resolution=40))
     repaired = seen["repair"].repaired
-    assert seen["options"] == {"everywhere": False}  # closed: only the rows that break the bound
+    assert seen["options"]["everywhere"] is False  # closed: only the rows that break the bound
     assert 0 < repaired.sum() < 0.5 * len(V)
     stored = pre.D_vertices - pairwise_distances(pre.Vn, pre.centers).astype(np.float32)
     assert np.abs(stored[~repaired] - seen["raw"][~repaired]).max() < 1e-5

@@ -11,8 +11,8 @@ shape), and so is the straight distance; their difference, the *detour*, changes
 edge lengths along an edge. Rows that break that bound by :data:`LIPSCHITZ_SLACK` are no
 distance: those vertices, and :data:`REPAIR_RINGS` rings around them, take a screened smoothing
 of their detours (time ``(REPAIR_SPACINGS * voxel)^2 / 2``, every other vertex fixed). Rows
-that keep the bound, the slot faces of touching parts among them, are left exactly as they
-are.
+that keep the bound are left exactly as they are, and so are the rows near a slit barrier
+(:func:`near_slits`): there the grid's sharp change is what keeps touching parts apart.
 
 An open surface has no inside to step into, so its rows are all sampled on the sheet, where
 every cell straddles it: there every row is smoothed. A closed surface's rows are sampled a
@@ -36,6 +36,8 @@ LIPSCHITZ_SLACK = 3.0
 REPAIR_RINGS = 3
 #: Smoothing length of the repair, in voxel spacings.
 REPAIR_SPACINGS = 2.0
+#: Vertices within this many voxels of a slit barrier keep their rows as sampled.
+SLIT_KEEP = 1
 #: Edges per chunk when the rows' jumps are measured (bounds the (chunk, m) temporaries).
 EDGE_CHUNK = 32768
 
@@ -118,7 +120,22 @@ def grow_rings(mask, edges, rings):
     return mask
 
 
-def repair_vertex_rows(V, F, detours, spacing, everywhere=False, slack=LIPSCHITZ_SLACK,
+def near_slits(domain, points, voxels=SLIT_KEEP):
+    """(n,) bool: the points within ``voxels`` voxels of a slit barrier of ``domain`` (inside
+    voxels that are not usable, :func:`~irbf_core.distances.grid.slit_barriers`)."""
+    from scipy import ndimage
+
+    g = domain.grid
+    barrier = g.inside & ~domain.usable
+    if not barrier.any():
+        return np.zeros(len(points), dtype=bool)
+    near = ndimage.binary_dilation(barrier, iterations=int(voxels))
+    ijk = np.rint((np.asarray(points, dtype=np.float64) - g.origin) / g.spacing).astype(np.int64)
+    ijk = np.clip(ijk, 0, np.array(g.shape) - 1)
+    return near[tuple(ijk.T)]
+
+
+def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, slack=LIPSCHITZ_SLACK,
                        rings=REPAIR_RINGS, spacings=REPAIR_SPACINGS):
     """Smooth the detours of the vertices whose rows break the Lipschitz bound (see the
     module docstring), or of every vertex, in place.
@@ -135,6 +152,9 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, slack=LIPSCHITZ
         The grid's voxel size.
     everywhere : bool
         Smooth every row: an open surface, whose rows are all sampled on the sheet itself.
+    keep : (n,) bool array or None
+        Rows kept as sampled whatever they do (:func:`near_slits`: a slit's sharp change is
+        the grid keeping two parts apart, not a sampling error).
 
     Returns
     -------
@@ -144,6 +164,8 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, slack=LIPSCHITZ
     edges = unique_edges(F)
     breaking = lipschitz_breaks(V, edges, detours, slack)
     repaired = np.ones_like(breaking) if everywhere else grow_rings(breaking, edges, rings)
+    if keep is not None:
+        repaired &= ~np.asarray(keep, dtype=bool)
     if repaired.any():
         L, area = cotangent_laplacian(V, F)
         t = 0.5 * (spacings * spacing) ** 2
