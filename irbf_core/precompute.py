@@ -30,7 +30,7 @@ import numpy as np
 
 from .distances import distance_from_arrays, make_interior_distance
 from .distances.euclidean import pairwise_distances
-from .distances.grid import surface_inset
+from .distances.grid import UNREACHABLE, surface_inset
 from .distances.repair import near_slits, repair_vertex_rows
 from .flat import shape_frame, symmetric_spheres
 from .frame import UnitFrame
@@ -258,7 +258,8 @@ def repair_grid_rows(D_vertices, Vn, F, centers, domain):
         straight[s:s + CHUNK] = pairwise_distances(Vn[s:s + CHUNK], centers)
     detours = D_vertices - straight
     repair = repair_vertex_rows(Vn, F, detours, domain.grid.spacing,
-                                everywhere=boundary_edge_count(F) > 0, keep=near_slits(domain, Vn))
+                                everywhere=boundary_edge_count(F) > 0, keep=near_slits(domain, Vn),
+                                unreachable=0.5 * UNREACHABLE)
     rows = np.flatnonzero(repair.repaired)
     D_vertices[rows] = straight[rows] + detours[rows]
     return repair

@@ -115,3 +115,42 @@ def test_grid_methods_repair_their_vertex_rows_and_euclidean_does_not(monkeypatc
     seen.clear()
     precompute_module.precompute(V, F, IRBFParams(distance="euclidean"))
     assert not seen
+
+
+def test_rows_near_a_slit_are_the_ones_kept(capsule_mesh):
+    """near_slits flags the vertices by a slot of a touching-parts member, within a voxel of
+    its barrier voxels, and nothing on a shape without a slit."""
+    from irbf_core.distances.grid import make_domain
+    from irbf_core.distances.repair import near_slits
+    from irbf_core.shapes import touching_parts
+    from irbf_core.volume import voxelize_interior
+
+    V, F, info = touching_parts(4, kind="jaws", slot_voxels=0.5, subdivisions=3)
+    domain = make_domain(voxelize_interior(V, F, resolution=64), V, F)
+    flagged = near_slits(domain, V)
+    assert 0 < flagged.sum() < 0.3 * len(V)
+    barrier = np.argwhere(domain.grid.inside & ~domain.usable)
+    to_barrier = np.min(np.linalg.norm(V[flagged][:, None] - domain.grid.voxel_centers(barrier)[None],
+                                       axis=2), axis=1)
+    assert to_barrier.max() <= (1.0 + np.sqrt(3.0)) * domain.grid.spacing
+    assert not flagged[info["anchor"]].all()
+    Vc, Fc = capsule_mesh
+    assert not near_slits(make_domain(voxelize_interior(Vc, Fc, resolution=48), Vc, Fc), Vc).any()
+
+
+def test_unreachable_entries_stay_and_do_not_pull_their_neighbours(sphere):
+    """A centre that cannot reach half the sheet (detour 4, another part) keeps those entries,
+    and the reached entries beside them are not pulled toward 4 by the smoothing."""
+    V, F = sphere
+    clean = smooth_detours(V)
+    detours = clean.copy()
+    cut = V[:, 0] > 0.0
+    detours[cut, 1] = 4.0
+    repair_vertex_rows(V, F, detours, spacing=0.05, everywhere=True, unreachable=2.0)
+    assert np.all(detours[cut, 1] == 4.0)
+    assert np.abs(detours[~cut, 1] - clean[~cut, 1]).max() < 0.05
+    # Without the mark the smoothing blends the two sides.
+    blended = clean.copy()
+    blended[cut, 1] = 4.0
+    repair_vertex_rows(V, F, blended, spacing=0.05, everywhere=True)
+    assert np.abs(blended[~cut, 1] - clean[~cut, 1]).max() > 0.5

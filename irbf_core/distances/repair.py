@@ -95,14 +95,16 @@ def cotangent_laplacian(V, F):
     return L, np.maximum(area, 1e-12 * max(float(area.mean()), 1e-300))
 
 
-def lipschitz_breaks(V, edges, detours, slack=LIPSCHITZ_SLACK):
+def lipschitz_breaks(V, edges, detours, slack=LIPSCHITZ_SLACK, unreachable=np.inf):
     """(n,) bool: the vertices on an edge along which some column of ``detours`` (n, m)
-    changes by more than ``slack`` edge lengths."""
+    changes by more than ``slack`` edge lengths (columns where either end is at or above
+    ``unreachable``, a centre that cannot reach it, do not count)."""
     lengths = np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1)
     bad = np.zeros(edges.shape[0], dtype=bool)
     for s in range(0, edges.shape[0], EDGE_CHUNK):
         e = edges[s:s + EDGE_CHUNK]
-        jump = np.max(np.abs(detours[e[:, 0]] - detours[e[:, 1]]), axis=1)
+        a, b = detours[e[:, 0]], detours[e[:, 1]]
+        jump = np.max(np.where((a < unreachable) & (b < unreachable), np.abs(a - b), 0.0), axis=1)
         bad[s:s + EDGE_CHUNK] = jump > slack * np.maximum(lengths[s:s + EDGE_CHUNK], 1e-12)
     out = np.zeros(V.shape[0], dtype=bool)
     out[edges[bad].reshape(-1)] = True
@@ -135,8 +137,8 @@ def near_slits(domain, points, voxels=SLIT_KEEP):
     return near[tuple(ijk.T)]
 
 
-def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, slack=LIPSCHITZ_SLACK,
-                       rings=REPAIR_RINGS, spacings=REPAIR_SPACINGS):
+def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, unreachable=np.inf,
+                       slack=LIPSCHITZ_SLACK, rings=REPAIR_RINGS, spacings=REPAIR_SPACINGS):
     """Smooth the detours of the vertices whose rows break the Lipschitz bound (see the
     module docstring), or of every vertex, in place.
 
@@ -155,6 +157,10 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, slac
     keep : (n,) bool array or None
         Rows kept as sampled whatever they do (:func:`near_slits`: a slit's sharp change is
         the grid keeping two parts apart, not a sampling error).
+    unreachable : float
+        Detours at or above it mark a centre that cannot reach the vertex (another part):
+        they stay as they are and weigh nothing in their neighbours' smoothing (normalised
+        smoothing: ``S(w x) / S(w)`` with ``w`` 1 where reached).
 
     Returns
     -------
@@ -162,7 +168,7 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, slac
     """
     V = np.asarray(V, dtype=np.float64)
     edges = unique_edges(F)
-    breaking = lipschitz_breaks(V, edges, detours, slack)
+    breaking = lipschitz_breaks(V, edges, detours, slack, unreachable)
     repaired = np.ones_like(breaking) if everywhere else grow_rings(breaking, edges, rings)
     if keep is not None:
         repaired &= ~np.asarray(keep, dtype=bool)
@@ -172,6 +178,21 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, slac
         inner, fixed = np.flatnonzero(repaired), np.flatnonzero(~repaired)
         L_inner = L[inner]
         A = (sp.diags(area[inner]) + t * L_inner[:, inner]).tocsc()
-        rhs = area[inner, None] * detours[inner] - t * (L_inner[:, fixed] @ detours[fixed])
-        detours[inner] = np.maximum(sla.splu(A).solve(rhs), 0.0)
+        reached = detours < unreachable
+        lu = sla.splu(A)
+
+        def smooth(X):
+            return lu.solve(area[inner, None] * X[inner] - t * (L_inner[:, fixed] @ X[fixed]))
+
+        split = np.flatnonzero(~reached.all(axis=0))  # columns some vertex cannot be reached in
+        if split.size == 0:
+            detours[inner] = np.maximum(smooth(detours), 0.0)
+        else:
+            w = reached.astype(np.float64)
+            smoothed = smooth(np.where(reached, detours, 0.0))
+            weight = np.ones_like(smoothed)
+            weight[:, split] = smooth(w[:, split])
+            ok = reached[inner] & (weight > 1e-3)
+            value = np.maximum(smoothed / np.where(ok, weight, 1.0), 0.0)
+            detours[inner] = np.where(ok, value, detours[inner])
     return RowRepair(repaired=repaired, breaking=breaking)
