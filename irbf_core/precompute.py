@@ -251,8 +251,7 @@ def repair_grid_rows(D_vertices, Vn, F, centers, domain):
     at the vertices of a closed surface where they break a distance's Lipschitz bound, or
     every row of an open surface, but for the rows near a slit barrier of ``domain``
     (:func:`~irbf_core.distances.repair.repair_vertex_rows`); every other row is kept to the
-    bit. Returns the
-    :class:`~irbf_core.distances.repair.RowRepair`."""
+    bit. Returns the :class:`~irbf_core.distances.repair.RowRepair`."""
     straight = np.empty_like(D_vertices)
     for s in range(0, D_vertices.shape[0], CHUNK):
         straight[s:s + CHUNK] = pairwise_distances(Vn[s:s + CHUNK], centers)

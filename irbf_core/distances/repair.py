@@ -147,7 +147,7 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, unre
     V : (n, 3) float64 array
         Vertices (unit frame).
     F : (f, 3) int64 array
-    detours : (n, m) float64 array
+    detours : (n, m) float array
         ``d(v, c_j) - |v - c_j|`` per vertex and centre; repaired rows are overwritten (kept
         non-negative, as detours are).
     spacing : float
