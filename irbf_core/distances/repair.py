@@ -184,15 +184,11 @@ def repair_vertex_rows(V, F, detours, spacing, everywhere=False, keep=None, unre
         def smooth(X):
             return lu.solve(area[inner, None] * X[inner] - t * (L_inner[:, fixed] @ X[fixed]))
 
-        split = np.flatnonzero(~reached.all(axis=0))  # columns some vertex cannot be reached in
-        if split.size == 0:
-            detours[inner] = np.maximum(smooth(detours), 0.0)
-        else:
-            w = reached.astype(np.float64)
-            smoothed = smooth(np.where(reached, detours, 0.0))
-            weight = np.ones_like(smoothed)
-            weight[:, split] = smooth(w[:, split])
-            ok = reached[inner] & (weight > 1e-3)
-            value = np.maximum(smoothed / np.where(ok, weight, 1.0), 0.0)
-            detours[inner] = np.where(ok, value, detours[inner])
+        smoothed = smooth(np.where(reached, detours, 0.0))
+        weight = np.ones_like(smoothed)  # S(w) is 1 in a column every vertex is reached in
+        split = np.flatnonzero(~reached.all(axis=0))
+        weight[:, split] = smooth(reached[:, split].astype(np.float64))
+        ok = reached[inner] & (weight > 1e-3)
+        value = np.maximum(smoothed / np.where(ok, weight, 1.0), 0.0)
+        detours[inner] = np.where(ok, value, detours[inner])
     return RowRepair(repaired=repaired, breaking=breaking)
