@@ -20,6 +20,7 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
+import numba
 import numpy as np
 
 from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients,
@@ -150,9 +151,8 @@ class Deformer:
             BtB = B.T @ B
         else:
             B = np.empty((ids.size, self.rank + AFFINE_ROWS))
-            B[kept] = old_B[np.searchsorted(old_ids, ids[kept])]
             new = rows(ids[~kept])
-            B[~kept] = new
+            _merge_rows(kept, old_B, gone, new, B)
             BtB = old_BtB + new.T @ new - old_B[gone].T @ old_B[gone]
         self._last_rows = (ids, B, BtB)
         return B, BtB
@@ -489,6 +489,25 @@ def warm_cache(V, F, params=None, cache=True, progress=None, density=None, suppo
     return precompute_cached(V, F, params, progress, density, cache, support).cache_hit
 
 
+@numba.njit(cache=True)
+def _merge_rows(kept, old_rows, gone, new_rows, out):
+    """Rows of a new sorted id set from the last one's: ``out[i]`` is the next old row not
+    ``gone`` where ``kept[i]``, else the next of ``new_rows``. Both id sets are sorted, so the
+    kept rows keep their order; one pass of row copies, where numpy's masked scatter took
+    several times as long on thousands of rows."""
+    j = 0
+    t = 0
+    for i in range(kept.size):
+        if kept[i]:
+            while gone[j]:
+                j += 1
+            out[i, :] = old_rows[j, :]
+            j += 1
+        else:
+            out[i, :] = new_rows[t, :]
+            t += 1
+
+
 def warm_kernels():
     """Compile (or load from numba's on-disk cache) the compiled kernels a frame uses: the local
     step's rotations, the solver's acceleration and the display, on tiny inputs of the types a
@@ -508,6 +527,10 @@ def warm_kernels():
     history = AndersonHistory(2)
     for _ in range(3):
         history.extrapolate(rng.normal(size=3), rng.normal(size=3), rng.normal(size=2))
+    rows = rng.normal(size=(3, 5))
+    _merge_rows(np.array([True, False]), rows[:2], np.array([False, True]), rows[2:], rows[:2].copy())
+    data = solver_precompute(rng.normal(size=(6, 5)), np.ones((2, 3)), rows, 1.0)
+    group_moments(data, [np.array([0, 1]), np.array([2])])  # a new handle set's moments
     points = rng.normal(size=(4, 3)).astype(np.float32)
     proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
     display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),

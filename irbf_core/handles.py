@@ -43,6 +43,10 @@ class Handle:
         return P @ self.transform[:3, :3].T + self.transform[:3, 3]
 
 
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_LAST_ROW_TOLERANCE = 1e-8 + 1e-5 * _LAST_ROW  # np.allclose's, without its cost in every frame
+
+
 def check_handles(handles, n_vertices, source="handles"):
     """Raise IRBFError unless every handle is non-empty, in range and has a finite affine
     transform with an invertible linear part."""
@@ -55,7 +59,7 @@ def check_handles(handles, n_vertices, source="handles"):
                             f"{int(h.vertices.max())} for {n_vertices} vertices)")
         if not np.all(np.isfinite(h.transform)):
             raise IRBFError(f"{label}: transform contains NaN or infinity")
-        if not np.allclose(h.transform[3], [0, 0, 0, 1]):
+        if not np.all(np.abs(h.transform[3] - _LAST_ROW) <= _LAST_ROW_TOLERANCE):
             raise IRBFError(f"{label}: transform's last row must be [0, 0, 0, 1]")
         if abs(np.linalg.det(h.transform[:3, :3])) < 1e-12:
             raise IRBFError(f"{label}: transform is singular (it collapses the handle)")

@@ -227,7 +227,7 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     H_inv = None
     Q_energy = system.Q_energy.copy()
     if mode == "soft":
-        H_inv = scipy.linalg.cho_solve(factor, np.eye(K), check_finite=False)
+        H_inv = _inverse_from_cholesky(factor[0])
         if nc:
             Q_energy += (constraint_weight / nc) * BtB
     return SolverData(G=G, weights=w, GtW=GtW, G32=system.G32,
@@ -236,6 +236,16 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
                       rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
                       rest_points=B[:, :3].copy(),
                       BtB=BtB, H_inv=H_inv, Q_free=Q_free, Q_energy=Q_energy)
+
+
+def _inverse_from_cholesky(U):
+    """``H^-1`` (K, K) from the upper Cholesky factor U of H (``H = U^T U``), by LAPACK's potri:
+    a third of the work of solving for the K columns of the identity."""
+    inverse, info = scipy.linalg.lapack.dpotri(U, lower=0)
+    if info != 0:
+        raise IRBFError("the global system is not positive definite; increase lambda")
+    upper = np.triu(inverse)
+    return upper + np.triu(upper, 1).T
 
 
 def _hard_factor(H, B):
@@ -303,15 +313,41 @@ class ConstraintTerms:
 
 
 def group_moments(data, rows):
-    """Moments (:class:`GroupMoments`) of the groups ``rows`` (list of row-index arrays)."""
-    K = data.K
-    M = np.zeros((len(rows), K, 4))
-    S = np.zeros((len(rows), 4, 4))
+    """Moments (:class:`GroupMoments`) of the groups ``rows`` (list of row-index arrays; each
+    constrained point in one group at most)."""
+    K, nc = data.K, data.B.shape[0]
+    group_of_row = np.full(nc, -1, dtype=np.int64)
     for g, r in enumerate(rows):
-        P1 = np.hstack([data.rest_points[r], np.ones((len(r), 1))])
-        M[g] = data.B[r].T @ P1
-        S[g] = P1.T @ P1
-    return GroupMoments(rows=[np.asarray(r) for r in rows], M=M, S=S)
+        group_of_row[np.asarray(r, dtype=np.int64)] = g
+    M_T = np.zeros((len(rows), 4, K))
+    S = np.zeros((len(rows), 4, 4))
+    _accumulate_moments(data.B, data.rest_points, group_of_row, M_T, S)
+    return GroupMoments(rows=[np.asarray(r) for r in rows], M=M_T.transpose(0, 2, 1).copy(), S=S)
+
+
+@numba.njit(cache=True, fastmath={"contract"})
+def _accumulate_moments(B, P, group_of_row, M_T, S):
+    """``M_T[g] += ([p_i, 1] B_i)`` (4, K) and ``S[g] += [p_i, 1]^T [p_i, 1]`` for every row i
+    of group ``g = group_of_row[i]`` (rows of no group, -1, skipped): one pass over B, where
+    gathering each group's rows first copied thousands of rows per new handle set. Four
+    contiguous K-vectors per group let the updates run in vector lanes."""
+    K = B.shape[1]
+    for i in range(B.shape[0]):
+        g = group_of_row[i]
+        if g < 0:
+            continue
+        x, y, z = P[i, 0], P[i, 1], P[i, 2]
+        m0, m1, m2, m3 = M_T[g, 0], M_T[g, 1], M_T[g, 2], M_T[g, 3]
+        for k in range(K):
+            b = B[i, k]
+            m0[k] += b * x
+            m1[k] += b * y
+            m2[k] += b * z
+            m3[k] += b
+        p = (x, y, z, 1.0)
+        for a in range(4):
+            for c in range(4):
+                S[g, a, c] += p[a] * p[c]
 
 
 def group_constraint_terms(moments, transforms):

@@ -230,3 +230,45 @@ def test_float32_steps_converge_as_float64(capsule_deformer, capsule_mesh):
     basis = d.basis.display_T.T.astype(np.float64)
     gap = np.abs(basis @ (ours - reference)).max() / np.linalg.norm(np.ptp(V, axis=0))
     assert gap < 3e-6, f"float32 steps {gap:.1e} of the diagonal from float64 after 40 iterations"
+
+
+def test_a_new_handle_set_reuses_rows_and_gives_the_fresh_system(capsule_deformer, capsule_mesh):
+    # Each new handle set builds its rows, B^T B and moments from the last set's: adding a
+    # vertex, removing some, moving vertices between handles and adding a handle must each
+    # give what is built for that set from nothing.
+    from irbf_core.solver import solver_precompute
+
+    V, F = capsule_mesh
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V, 0.15)
+    axis = int(np.argmax(np.ptp(V, axis=0)))
+    middle = np.sort(np.argsort(np.abs(V[:, axis] - V[:, axis].mean()))[:6])
+    assert bottom.size > 10 and top.size > 10
+    sets = [[Handle(bottom), Handle(top)],
+            [Handle(bottom), Handle(np.append(top, middle[:1]))],
+            [Handle(bottom[::2]), Handle(np.append(top, middle[:1]))],
+            [Handle(bottom[::2]), Handle(np.append(top[5:], bottom[1::2])), Handle(top[:5])],
+            [Handle(bottom[::2]), Handle(top), Handle(middle)]]
+    for handles in sets:
+        d.set_handles(handles)
+        data = d._solver_data()
+        ids = np.unique(np.concatenate([h.vertices for h in handles]))
+        fresh_B = np.hstack([d.Vn[ids], np.ones((ids.size, 1)), d.vertex_rbf_rows(ids)])
+        assert np.array_equal(data.B, fresh_B)
+        BtB = fresh_B.T @ fresh_B
+        assert np.allclose(data.BtB, BtB, rtol=0, atol=1e-10 * np.abs(BtB).max())
+        reference = solver_precompute(None, None, fresh_B, d.params.lam, d.params.constraint_weight,
+                                      d.params.constraint_mode, system=d._system)
+        assert reference.mode == data.mode == "soft"
+        H = d._system.H + (data.constraint_weight / ids.size) * BtB
+        assert np.abs(data.H_inv @ H - np.eye(data.K)).max() < 1e-6
+        assert np.allclose(data.H_inv, reference.H_inv, rtol=0, atol=1e-9 * np.abs(reference.H_inv).max())
+        owner = np.full(V.shape[0], -1)
+        for k, h in enumerate(handles):
+            owner[h.vertices] = k
+        P1 = np.hstack([d.Vn[ids], np.ones((ids.size, 1))])
+        groups = [owner[ids] == k for k in range(len(handles))]
+        direct_M = np.stack([fresh_B[g].T @ P1[g] for g in groups])
+        direct_S = np.stack([P1[g].T @ P1[g] for g in groups])
+        assert np.allclose(d._moments.M, direct_M, rtol=0, atol=1e-12 * np.abs(direct_M).max())
+        assert np.allclose(d._moments.S, direct_S, rtol=0, atol=1e-12 * np.abs(direct_S).max())
