@@ -106,6 +106,8 @@ class RigiditySystem:
     lam : float
     Q_energy : (K, K) float64 array
         The quadratic energy terms that do not depend on the handles (lambda, ``Q_free``).
+    rest_edges : (nb, E, 3) float64 array
+        ``G @ X_id``, the undeformed edges.
     """
 
     G: np.ndarray
@@ -117,6 +119,7 @@ class RigiditySystem:
     Q_free: np.ndarray
     lam: float
     Q_energy: np.ndarray
+    rest_edges: np.ndarray
 
 
 def rigidity_system(G, weights, lam, free_rows=None, free_weights=None):
@@ -148,7 +151,7 @@ def rigidity_system(G, weights, lam, free_rows=None, free_weights=None):
         Q_energy += Q_free
     return RigiditySystem(G=G, weights=w.reshape(nb, n_edges), GtW=GtW, G32=G.astype(np.float32),
                           GtW32=GtW.astype(np.float32), H=H, Q_free=Q_free, lam=float(lam),
-                          Q_energy=Q_energy)
+                          Q_energy=Q_energy, rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy())
 
 
 def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", max_hard=None,
@@ -233,7 +236,7 @@ def solver_precompute(G, weights, B, lam, constraint_weight=1e4, mode="auto", ma
     return SolverData(G=G, weights=w, GtW=GtW, G32=system.G32,
                       GtW32=system.GtW32, B=B, mode=mode, lam=system.lam,
                       constraint_weight=float(constraint_weight), factor=factor,
-                      rest_edges=G[:, :3].reshape(nb, n_edges, 3).copy(),
+                      rest_edges=system.rest_edges,
                       rest_points=B[:, :3].copy(),
                       BtB=BtB, H_inv=H_inv, Q_free=Q_free, Q_energy=Q_energy)
 
