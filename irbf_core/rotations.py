@@ -46,23 +46,18 @@ def _minors(d0, d1, d2, d3, a01, a02, a03, a12, a13, a23):
 
 
 @numba.njit(cache=True, error_model="numpy", inline="always")
-def _horn_one(C, q, R, b):
-    """Sphere b: the rotation maximising tr(M^T C_b) into R[b] and its quaternion into q[b]
-    (q[b] holds the previous one on entry: where the optimum is not unique, the one nearest it).
-    Scalar code only: no small arrays, no pivoting branches."""
-    # Horn's notation: S_xy = sum_i a_x b_y = C[y, x].
-    Sxx, Sxy, Sxz = C[b, 0, 0], C[b, 1, 0], C[b, 2, 0]
-    Syx, Syy, Syz = C[b, 0, 1], C[b, 1, 1], C[b, 2, 1]
-    Szx, Szy, Szz = C[b, 0, 2], C[b, 1, 2], C[b, 2, 2]
+def _horn_matrix(Sxx, Sxy, Sxz, Syx, Syy, Syz, Szx, Szy, Szz):
+    """Horn's symmetric 4x4 matrix N of C (its ten entries; Horn's notation S_xy = C[y, x]) at
+    unit scale, ``|C|_F^2`` and the coefficients a2, a1, a0 of N's characteristic quartic
+    ``l^4 + a2 l^2 + a1 l + a0``."""
     # A positive scale leaves the rotation as it is; at unit scale the adjugate (cubic in C)
     # can neither overflow nor underflow.
     mag = max(abs(Sxx), abs(Sxy), abs(Sxz), abs(Syx), abs(Syy), abs(Syz), abs(Szx), abs(Szy),
               abs(Szz))
-    if mag > 0.0 and mag < np.inf:
-        inv = 1.0 / mag
-        Sxx, Sxy, Sxz = Sxx * inv, Sxy * inv, Sxz * inv
-        Syx, Syy, Syz = Syx * inv, Syy * inv, Syz * inv
-        Szx, Szy, Szz = Szx * inv, Szy * inv, Szz * inv
+    inv = 1.0 / mag if (mag > 0.0) & (mag < np.inf) else 1.0
+    Sxx, Sxy, Sxz = Sxx * inv, Sxy * inv, Sxz * inv
+    Syx, Syy, Syz = Syx * inv, Syy * inv, Syz * inv
+    Szx, Szy, Szz = Szx * inv, Szy * inv, Szz * inv
     n00 = Sxx + Syy + Szz
     n01 = Syz - Szy
     n02 = Szx - Sxz
@@ -81,19 +76,24 @@ def _horn_one(C, q, R, b):
     s0, s1, s2, s3, s4, s5, c0, c1, c2, c3, c4, c5 = _minors(n00, n11, n22, n33, n01, n02, n03,
                                                              n12, n13, n23)
     a0 = s0 * c5 - s1 * c4 + s2 * c3 + s3 * c2 - s4 * c1 + s5 * c0  # det N
-    # Newton from above on the quartic, which is convex beyond its largest root: monotone. The
-    # start sqrt(3) |C|_F >= s1 + s2 + s3 >= l_max is nearly exact for C near a rotation (two or
-    # three steps); stop at 1e-11 relative, where rounding takes over.
-    lam = np.sqrt(3.0 * fro)
-    for _ in range(50):
-        P = ((lam * lam + a2) * lam + a1) * lam + a0
-        dP = (4.0 * lam * lam + 2.0 * a2) * lam + a1
-        if not dP > 0.0:
-            break
-        step = P / dP
-        lam -= step
-        if abs(step) <= 1e-11 * lam:
-            break
+    return n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, fro, a2, a1, a0
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _newton_step(lam, a2, a1, a0):
+    """One Newton step on the quartic from above (it is convex beyond its largest root, so the
+    steps are monotone); no step where the derivative is not positive. Returns the new root
+    estimate and the step."""
+    P = ((lam * lam + a2) * lam + a1) * lam + a0
+    dP = (4.0 * lam * lam + 2.0 * a2) * lam + a1
+    step = P / dP if dP > 0.0 else 0.0
+    return lam - step, step
+
+
+@numba.njit(cache=True, error_model="numpy", inline="always")
+def _horn_quaternion(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, fro, lam, v0, v1, v2, v3):
+    """The unit quaternion of N's top eigenvalue ``lam`` nearest the previous one v. Branch-free
+    (selects only), so that a loop over spheres runs in vector lanes."""
     # At the top eigenvalue the adjugate of A = N - lam is c u u^T: applied to the previous
     # quaternion it gives the eigenvector nearest it (one step of inverse iteration, det A
     # folded out). The shift keeps A off exact singularity.
@@ -111,65 +111,142 @@ def _horn_one(C, q, R, b):
     j22 = n03 * s4 - n13 * s2 + m33 * s0
     j23 = -n02 * s4 + n12 * s2 - n23 * s0
     j33 = n02 * s3 - n12 * s1 + m22 * s0
-    v0, v1, v2, v3 = q[b, 0], q[b, 1], q[b, 2], q[b, 3]
     nv = v0 * v0 + v1 * v1 + v2 * v2 + v3 * v3
-    if not (nv > 0.0 and nv < np.inf):  # no usable previous rotation: start from the identity
-        v0, v1, v2, v3 = 1.0, 0.0, 0.0, 0.0
+    usable = (nv > 0.0) & (nv < np.inf)  # else no usable previous rotation: the identity
+    v0 = v0 if usable else 1.0
+    v1 = v1 if usable else 0.0
+    v2 = v2 if usable else 0.0
+    v3 = v3 if usable else 0.0
+    nv = nv if usable else 1.0
     x0 = j00 * v0 + j01 * v1 + j02 * v2 + j03 * v3
     x1 = j01 * v0 + j11 * v1 + j12 * v2 + j13 * v3
     x2 = j02 * v0 + j12 * v1 + j22 * v2 + j23 * v3
     x3 = j03 * v0 + j13 * v1 + j23 * v2 + j33 * v3
     # warm start nearly orthogonal to the answer: the adjugate's largest column instead
     k0, k1, k2, k3, best = j00, j01, j02, j03, abs(j00)
-    if abs(j11) > best:
-        k0, k1, k2, k3, best = j01, j11, j12, j13, abs(j11)
-    if abs(j22) > best:
-        k0, k1, k2, k3, best = j02, j12, j22, j23, abs(j22)
-    if abs(j33) > best:
-        k0, k1, k2, k3, best = j03, j13, j23, j33, abs(j33)
+    larger = abs(j11) > best
+    k0, k1, k2, k3 = (j01 if larger else k0), (j11 if larger else k1), (j12 if larger else k2), (j13 if larger else k3)
+    best = abs(j11) if larger else best
+    larger = abs(j22) > best
+    k0, k1, k2, k3 = (j02 if larger else k0), (j12 if larger else k1), (j22 if larger else k2), (j23 if larger else k3)
+    best = abs(j22) if larger else best
+    larger = abs(j33) > best
+    k0, k1, k2, k3 = (j03 if larger else k0), (j13 if larger else k1), (j23 if larger else k2), (j33 if larger else k3)
     nx = x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3
     nk = k0 * k0 + k1 * k1 + k2 * k2 + k3 * k3
-    if nx < 1e-6 * nk:
-        x0, x1, x2, x3, nx = k0, k1, k2, k3, nk
+    column = nx < 1e-6 * nk
+    x0, x1, x2, x3 = (k0 if column else x0), (k1 if column else x1), (k2 if column else x2), (k3 if column else x3)
+    nx = nk if column else nx
     sgn = 1.0 if x0 * v0 + x1 * v1 + x2 * v2 + x3 * v3 >= 0.0 else -1.0
-    if nx > 0.0 and nx < np.inf:
-        s = sgn / np.sqrt(nx)
-        w0, w1, w2, w3 = s * x0, s * x1, s * x2, s * x3
-    else:
-        s = 1.0 / np.sqrt(v0 * v0 + v1 * v1 + v2 * v2 + v3 * v3)
-        w0, w1, w2, w3 = s * v0, s * v1, s * v2, s * v3
-    q[b, 0], q[b, 1], q[b, 2], q[b, 3] = w0, w1, w2, w3
-    R[b, 0, 0] = w0 * w0 + w1 * w1 - w2 * w2 - w3 * w3
-    R[b, 0, 1] = 2.0 * (w1 * w2 - w0 * w3)
-    R[b, 0, 2] = 2.0 * (w1 * w3 + w0 * w2)
-    R[b, 1, 0] = 2.0 * (w1 * w2 + w0 * w3)
-    R[b, 1, 1] = w0 * w0 - w1 * w1 + w2 * w2 - w3 * w3
-    R[b, 1, 2] = 2.0 * (w2 * w3 - w0 * w1)
-    R[b, 2, 0] = 2.0 * (w1 * w3 - w0 * w2)
-    R[b, 2, 1] = 2.0 * (w2 * w3 + w0 * w1)
-    R[b, 2, 2] = w0 * w0 - w1 * w1 - w2 * w2 + w3 * w3
+    found = (nx > 0.0) & (nx < np.inf)  # else keep the previous rotation
+    s = sgn / np.sqrt(nx) if found else 1.0 / np.sqrt(nv)
+    return (s * (x0 if found else v0), s * (x1 if found else v1), s * (x2 if found else v2),
+            s * (x3 if found else v3))
+
+
+#: Newton steps every sphere takes in the vector pass. From sqrt(3) |C|_F (>= s1 + s2 + s3 >=
+#: l_max, nearly exact for C near a rotation) to 1e-11 relative, where rounding takes over:
+#: during a drag, with 4 steps 21% of homer's spheres had not arrived (0.1% of the
+#: armadillo's), with 5 steps 0.2%, with 6 none (0.1% of cheburashka's); the rest continue on
+#: their own.
+VECTOR_NEWTON_STEPS = 6
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _horn_vector_pass(Cs, q_prev, q_new, unsettled):
+    """Every sphere's quaternion after ``VECTOR_NEWTON_STEPS`` Newton steps, in vector lanes
+    (structure of arrays: ``Cs`` (9, nb) holds ``C[j, k]`` in row ``3 j + k``; quaternions
+    (4, nb)). ``unsettled[b] > 0`` where the last step was above 1e-11 of the root. Only the
+    quaternion is stored here: with the nine rotation entries too, the loop has more memory
+    streams than LLVM checks for overlap, and it stays scalar."""
+    for b in range(Cs.shape[1]):
+        n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, fro, a2, a1, a0 = _horn_matrix(
+            Cs[0, b], Cs[3, b], Cs[6, b], Cs[1, b], Cs[4, b], Cs[7, b], Cs[2, b], Cs[5, b], Cs[8, b])
+        lam = np.sqrt(3.0 * fro)
+        step = 0.0
+        for _ in range(VECTOR_NEWTON_STEPS):
+            lam, step = _newton_step(lam, a2, a1, a0)
+        unsettled[b] = abs(step) - 1e-11 * lam
+        w0, w1, w2, w3 = _horn_quaternion(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, fro,
+                                          lam, q_prev[0, b], q_prev[1, b], q_prev[2, b],
+                                          q_prev[3, b])
+        q_new[0, b], q_new[1, b], q_new[2, b], q_new[3, b] = w0, w1, w2, w3
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _horn_settle(Cs, q_prev, q_new, b):
+    """Sphere b again, with Newton steps until they fall below 1e-11 of the root (at most 50)."""
+    n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, fro, a2, a1, a0 = _horn_matrix(
+        Cs[0, b], Cs[3, b], Cs[6, b], Cs[1, b], Cs[4, b], Cs[7, b], Cs[2, b], Cs[5, b], Cs[8, b])
+    lam = np.sqrt(3.0 * fro)
+    for _ in range(50):
+        lam, step = _newton_step(lam, a2, a1, a0)
+        if not abs(step) > 1e-11 * lam:
+            break
+    w0, w1, w2, w3 = _horn_quaternion(n00, n01, n02, n03, n11, n12, n13, n22, n23, n33, fro, lam,
+                                      q_prev[0, b], q_prev[1, b], q_prev[2, b], q_prev[3, b])
+    q_new[0, b], q_new[1, b], q_new[2, b], q_new[3, b] = w0, w1, w2, w3
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath={"contract"})
+def _quaternion_matrices(q_T, Rs):
+    """Rotation matrices ``Rs`` (9, nb), entry ``R[j, k]`` in row ``3 j + k``, of unit
+    quaternions ``q_T`` (4, nb)."""
+    for b in range(q_T.shape[1]):
+        w0, w1, w2, w3 = q_T[0, b], q_T[1, b], q_T[2, b], q_T[3, b]
+        Rs[0, b] = w0 * w0 + w1 * w1 - w2 * w2 - w3 * w3
+        Rs[1, b] = 2.0 * (w1 * w2 - w0 * w3)
+        Rs[2, b] = 2.0 * (w1 * w3 + w0 * w2)
+        Rs[3, b] = 2.0 * (w1 * w2 + w0 * w3)
+        Rs[4, b] = w0 * w0 - w1 * w1 + w2 * w2 - w3 * w3
+        Rs[5, b] = 2.0 * (w2 * w3 - w0 * w1)
+        Rs[6, b] = 2.0 * (w1 * w3 - w0 * w2)
+        Rs[7, b] = 2.0 * (w2 * w3 + w0 * w1)
+        Rs[8, b] = w0 * w0 - w1 * w1 - w2 * w2 + w3 * w3
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _horn_rotations(Cs, q, Rs):
+    """The rotations maximising ``tr(M_b^T C_b)``: ``Cs`` (9, nb) as in
+    :func:`_horn_vector_pass`, ``q`` (nb, 4) the previous quaternions, updated in place, and the
+    rotations into ``Rs`` (9, nb)."""
+    nb = Cs.shape[1]
+    q_prev = np.empty((4, nb))
+    for b in range(nb):
+        for c in range(4):
+            q_prev[c, b] = q[b, c]
+    q_new = np.empty((4, nb))
+    unsettled = np.empty(nb)
+    _horn_vector_pass(Cs, q_prev, q_new, unsettled)
+    for b in range(nb):
+        if unsettled[b] > 0.0:
+            _horn_settle(Cs, q_prev, q_new, b)
+        for c in range(4):
+            q[b, c] = q_new[c, b]
+    _quaternion_matrices(q_new, Rs)
+
 
 @numba.njit(cache=True, error_model="numpy")
 def _local_step(GY, rest, targets, weights, q, out):
-    nb = GY.shape[0]
-    C = np.zeros((nb, 3, 3))
-    R = np.empty((nb, 3, 3))
-    energy = 0.0
-    n_edges = GY.shape[1]
+    nb, n_edges = GY.shape[0], GY.shape[1]
+    Cs = np.zeros((9, nb))
     for b in range(nb):
         for i in range(n_edges):
             w = weights[b, i]
             for j in range(3):
                 dj = w * (rest[b, i, j] + GY[b, i, j])
                 for k in range(3):
-                    C[b, j, k] += dj * targets[b, i, k]
-        _horn_one(C, q, R, b)
+                    Cs[3 * j + k, b] += dj * targets[b, i, k]
+    Rs = np.empty((9, nb))
+    _horn_rotations(Cs, q, Rs)
+    energy = 0.0
+    for b in range(nb):
         for i in range(n_edges):
             w = weights[b, i]
             for j in range(3):
                 acc = 0.0
                 for k in range(3):
-                    acc += R[b, j, k] * targets[b, i, k]
+                    acc += Rs[3 * j + k, b] * targets[b, i, k]
                 # out = M t - rest, so out - GY is the residual M t - (rest + GY).
                 out[b, i, j] = acc - rest[b, i, j]
                 r = out[b, i, j] - GY[b, i, j]
@@ -207,12 +284,6 @@ def local_step(GY, rest, targets, weights, quaternions):
     return out, e
 
 
-@numba.njit(cache=True, error_model="numpy")
-def _horn_rotations(C, q, R):
-    for b in range(C.shape[0]):
-        _horn_one(C, q, R, b)
-
-
 def fit_rotations_warm(C, quaternions):
     """Rotations (nb, 3, 3) maximising ``tr(M_b^T C_b)``, continuing from the previous ones.
 
@@ -227,10 +298,11 @@ def fit_rotations_warm(C, quaternions):
     -------
     (nb, 3, 3) float64 array
     """
-    C = np.ascontiguousarray(C, dtype=np.float64)
-    R = np.empty_like(C)
-    _horn_rotations(C, quaternions, R)
-    return R
+    C = np.asarray(C, dtype=np.float64)
+    Cs = np.ascontiguousarray(C.reshape(-1, 9).T)
+    Rs = np.empty_like(Cs)
+    _horn_rotations(Cs, quaternions, Rs)
+    return Rs.T.reshape(-1, 3, 3).copy()
 
 
 def quaternions_to_matrices(q):

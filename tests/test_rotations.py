@@ -58,3 +58,29 @@ def test_degenerate_inputs_give_rotations():
     R = fit_rotations_warm(np.concatenate([np.zeros((3, 3, 3)), C[:1]]), bad)
     assert np.isfinite(R).all() and np.isfinite(bad).all()
     assert np.allclose(R[:3], np.eye(3)) and np.allclose(R[3], expected[0], atol=1e-8)
+
+
+def test_spheres_the_vector_pass_leaves_unsettled_are_finished_alone():
+    # Near-rotation inputs settle within the vector pass's fixed Newton steps; stretched and
+    # random ones do not and are finished one by one. Mixed in one call, every sphere must
+    # get the exact rotation and its quaternion, whichever path it took.
+    from irbf_core.rotations import _horn_vector_pass
+
+    rng = np.random.default_rng(11)
+    n = 300
+    Q = fit_rotations_svd(rng.normal(size=(n, 3, 3)))
+    near = Q @ (np.diag([1.0, 0.95, 0.9]) + 0.02 * rng.normal(size=(n, 3, 3)))
+    far = rng.normal(size=(n, 3, 3)) * np.array([1.0, 1e-3, 1e-3])[:, None]
+    C = np.concatenate([near, far])[rng.permutation(2 * n)]
+    Cs = np.ascontiguousarray(C.reshape(-1, 9).T)
+    q_prev = np.ascontiguousarray(identity_quaternions(2 * n).T)
+    unsettled = np.empty(2 * n)
+    _horn_vector_pass(Cs, q_prev, np.empty((4, 2 * n)), unsettled)
+    assert 0 < (unsettled > 0).sum() < 2 * n  # both paths are taken
+
+    q = identity_quaternions(2 * n)
+    R = fit_rotations_warm(C, q)
+    R_ref = fit_rotations_svd(C)
+    assert np.all(objective(R_ref, C) - objective(R, C) <= 1e-10 * np.abs(C).sum((1, 2)))
+    assert np.abs(quaternions_to_matrices(q) - R).max() < 1e-12
+    assert np.abs(R[unsettled <= 0] - R_ref[unsettled <= 0]).max() < 1e-6
