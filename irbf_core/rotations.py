@@ -5,7 +5,9 @@ the best rotation is the quaternion of N's largest eigenvalue (Horn 1987; the ch
 polynomial route of Theobald's QCP, 2005). Per sphere: Newton's method on the quartic from an
 upper bound gives the eigenvalue, the adjugate of the shifted matrix applied to the previous
 quaternion gives the eigenvector. Compiled with numba because a batched LAPACK SVD costs about
-1 us per 3x3 matrix here, which alone would exceed the frame budget.
+1 us per 3x3 matrix here, which alone would exceed the frame budget; the spheres go through
+one branch-free pass in vector lanes (a fixed number of Newton steps), and the few whose
+eigenvalue has not settled continue alone.
 ``fit_rotations_svd`` is the exact reference (batched SVD), used by tests.
 """
 from __future__ import annotations
