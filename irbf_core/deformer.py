@@ -36,8 +36,8 @@ from .progress import Progress
 from .proxy import JACOBIAN_STEP, display_positions, jacobian_points
 from .rigidity import octahedron_weights
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
-from .solver import (AndersonHistory, energy, group_constraint_terms, group_moments, group_targets,
-                     rigidity_system, solver_precompute, solver_solve)
+from .solver import (AndersonHistory, SolveCarry, energy, group_constraint_terms, group_moments,
+                     group_targets, rigidity_system, solver_precompute, solver_solve)
 from .threads import numba_on_every_core, single_threaded
 
 
@@ -96,6 +96,7 @@ class Deformer:
         self.handles = []
         self._constrained = None  # vertex ids whose set defines the factorisation
         self._groups = []  # rows of the constrained ids owned by each handle
+        self._carry = SolveCarry()  # the last solve's products, for a solve from its result
         self._transforms_unit = np.zeros((0, 4, 4))
         self._Vn32 = None
         self.reset_pose()
@@ -338,7 +339,7 @@ class Deformer:
                 self._quaternions = self._seed_quaternions()
             self.X = solver_solve(data, self._edge_targets, self._constraint_targets(), self.X,
                                   iterations, quaternions=self._quaternions, energies=energies,
-                                  seed_rotations=cold or self._seeded)
+                                  seed_rotations=cold or self._seeded, carry=self._carry)
         self._cold = self._cold and iterations == 0
         self._seeded = self._seeded and iterations == 0
         self.timings["solve"] = time.perf_counter() - t

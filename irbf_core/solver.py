@@ -476,6 +476,37 @@ class _RunningProduct:
         return self.value
 
 
+#: Solves in a row that may start from the last one's products (:class:`SolveCarry`) before
+#: they are computed exactly in float64 again: each carries the float32 steps' rounding, about
+#: 1e-7 of the path walked, into the next. Never refreshed over 120 frames of a drag, the poses
+#: stayed within 2e-6 (armadillo) and 6e-6 (elephant) of the diagonal of those with fresh
+#: products every frame, without growing; refreshing costs one frame's two products.
+CARRY_SOLVES = 20
+
+
+class SolveCarry:
+    """What a solve leaves for the next one that starts from its result, when the caller keeps
+    one and passes it to every :func:`solver_solve` (a drag: one solve per frame). None of it
+    depends on the handles: the running products with G and G^T W, the rotated targets and
+    the spheres' energy at the result. So the next solve from that point, with the same
+    rigidity system, targets and rotations, starts from them instead of two float64 products
+    and a local step, after a new handle set too. It is used only when ``X0``, G, G^T W, the
+    targets and the quaternions are the very objects the last solve used and returned; anything
+    else (sphere transforms, new weights or basis, an undo, a reset) starts afresh, and so does
+    every ``CARRY_SOLVES``-th solve."""
+
+    def __init__(self):
+        self.key = None  # (G, G^T W, targets, returned X, quaternions) of the last solve
+        self.edges = self.rhs = self.rotated = None
+        self.spheres_energy = 0.0
+        self.solves = 0
+
+    def matches(self, data, targets, X0, quaternions):
+        return (self.key is not None and self.solves < CARRY_SOLVES
+                and all(a is b for a, b in zip(self.key, (data.G, data.GtW, targets, X0,
+                                                           quaternions))))
+
+
 def _local(data, targets, soft, Y, GY, quaternions):
     """Local step at displacement Y with edge displacements ``GY = G Y``: rotated targets
     (E nb, 3) for the right-hand side, and the energy of Y with those (optimal) rotations."""
@@ -590,7 +621,7 @@ def _anderson_combine(dF, dG, dL, n, f, g, image, point, point_image):
 
 
 def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None,
-                 anderson=5, seed_rotations=False):
+                 anderson=5, seed_rotations=False, carry=None):
     """Run local/global iterations from ``X0``.
 
     Parameters
@@ -618,6 +649,9 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         History length of Anderson acceleration of the fixed-point map X -> global(local(X))
         (Peng et al. 2018); 0 gives plain local/global. An accelerated step is kept only when
         it lowers the energy, so the energy still never rises.
+    carry : SolveCarry or None
+        Kept by the caller across solves: read when this solve starts from the last one's
+        result, and updated with this one's.
 
     Returns
     -------
@@ -643,9 +677,17 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
         Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3) + rhs0, Q)
-    edges = _RunningProduct(data.G, data.G32)     # G Y of the iterates
-    rhs = _RunningProduct(data.GtW, data.GtW32)   # G^T W of the rotated targets
-    rotated, e = _local(data, targets, soft, Y, edges(Y), quaternions)
+    seeded = seed_rotations and iterations > 0
+    if carry is not None and not seeded and carry.matches(data, targets, X0, quaternions):
+        edges, rhs, rotated = carry.edges, carry.rhs, carry.rotated
+        e = carry.spheres_energy + float(np.sum(Y * (data.Q_energy @ Y))) + soft.linear_energy(Y)
+        carry.solves += 1
+    else:
+        edges = _RunningProduct(data.G, data.G32)     # G Y of the iterates
+        rhs = _RunningProduct(data.GtW, data.GtW32)   # G^T W of the rotated targets
+        rotated, e = _local(data, targets, soft, Y, edges(Y), quaternions)
+        if carry is not None:
+            carry.solves = 0
     history = AndersonHistory(anderson)
     for _ in range(int(iterations)):
         g = _global_step(data, rhs(rotated) + rhs0, Q)
@@ -665,5 +707,10 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
             rotated, e = _local(data, targets, soft, Y, Gg, quaternions)
         if energies is not None:
             energies.append(e)
-    Y[:3, :3] += np.eye(3)
-    return Y
+    X = Y.copy()  # Y itself may be the last point of a running product, kept in the carry
+    X[:3, :3] += np.eye(3)
+    if carry is not None:
+        carry.key = (data.G, data.GtW, targets, X, quaternions)
+        carry.edges, carry.rhs, carry.rotated = edges, rhs, rotated
+        carry.spheres_energy = e - float(np.sum(Y * (data.Q_energy @ Y))) - soft.linear_energy(Y)
+    return X

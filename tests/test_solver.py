@@ -272,3 +272,58 @@ def test_a_new_handle_set_reuses_rows_and_gives_the_fresh_system(capsule_deforme
         direct_S = np.stack([P1[g].T @ P1[g] for g in groups])
         assert np.allclose(d._moments.M, direct_M, rtol=0, atol=1e-12 * np.abs(direct_M).max())
         assert np.allclose(d._moments.S, direct_S, rtol=0, atol=1e-12 * np.abs(direct_S).max())
+
+
+def test_a_drag_from_the_last_solve_carries_its_products(capsule_deformer, capsule_mesh):
+    # Each frame of a drag starts from the last solve's running products instead of computing
+    # them again in float64. The poses and energies must stay those of fresh products, and the
+    # carry must be dropped by anything that changes the system, the targets or the pose.
+    from irbf_core.solver import CARRY_SOLVES
+
+    V, F = capsule_mesh
+    diag = np.linalg.norm(np.ptp(V, axis=0))
+    d = fresh(capsule_deformer)
+    bottom, top = end_handles(V)
+
+    def drag(carry):
+        d.reset_pose()
+        d.set_handles([Handle(bottom), Handle(top)])
+        d.solve(10)
+        poses, energies, carried = [], [], []
+        for f in range(CARRY_SOLVES + 5):
+            d.set_handle_transforms([np.eye(4), transform(rotation([1, 0, 0], 0.04 * f),
+                                                          t=(0, -0.02 * f, 0.01 * f))])
+            if not carry:
+                d._carry.key = None
+            e = []
+            d.solve(10, energies=e)
+            poses.append(d.vertices().copy())
+            energies.append(e)
+            carried.append(d._carry.solves)
+        return poses, energies, carried
+
+    fresh_poses, fresh_energies, _ = drag(carry=False)
+    poses, energies, carried = drag(carry=True)
+    assert carried[:3] == [1, 2, 3] and 0 in carried  # carried, and made exact again
+    for a, b, ea, eb in zip(poses, fresh_poses, energies, fresh_energies):
+        assert np.abs(a - b).max() < 1e-5 * diag
+        assert np.allclose(ea, eb, rtol=1e-5)
+        assert np.all(np.diff(ea) <= 1e-7 * ea[0])
+
+    d.set_sphere_transforms(np.tile(1.1 * np.eye(3), (len(d.spheres), 1, 1)))
+    d.solve(1)
+    assert d._carry.solves == 0  # new targets
+    d.solve(1)
+    assert d._carry.solves == 1
+    d.set_handles([Handle(bottom), Handle(top[:-1], transform(rotation([1, 0, 0], 0.5)))])
+    e = []
+    d.solve(10, energies=e)
+    assert d._carry.solves == 2  # a new handle set: nothing carried depends on the handles
+    assert np.all(np.diff(e) <= 1e-7 * e[0]) and np.isclose(e[-1], d.energy(), rtol=1e-6)
+    d.X = d.X.copy()
+    d.solve(1)
+    assert d._carry.solves == 0  # coefficients set from outside (an undo)
+    d.solve(1)
+    d.set_params(lam=2 * d.params.lam)
+    d.solve(1)
+    assert d._carry.solves == 0  # a new rigidity system
