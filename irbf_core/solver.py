@@ -319,13 +319,14 @@ def group_moments(data, rows):
     """Moments (:class:`GroupMoments`) of the groups ``rows`` (list of row-index arrays; each
     constrained point in one group at most)."""
     K, nc = data.K, data.B.shape[0]
+    rows = [np.asarray(r, dtype=np.int64) for r in rows]
     group_of_row = np.full(nc, -1, dtype=np.int64)
     for g, r in enumerate(rows):
-        group_of_row[np.asarray(r, dtype=np.int64)] = g
+        group_of_row[r] = g
     M_T = np.zeros((len(rows), 4, K))
     S = np.zeros((len(rows), 4, 4))
     _accumulate_moments(data.B, data.rest_points, group_of_row, M_T, S)
-    return GroupMoments(rows=[np.asarray(r) for r in rows], M=M_T.transpose(0, 2, 1).copy(), S=S)
+    return GroupMoments(rows=rows, M=M_T.transpose(0, 2, 1).copy(), S=S)
 
 
 @numba.njit(cache=True, fastmath={"contract"})
@@ -492,8 +493,8 @@ class SolveCarry:
     rigidity system, targets and rotations, starts from them instead of two float64 products
     and a local step, after a new handle set too. It is used only when ``X0``, G, G^T W, the
     targets and the quaternions are the very objects the last solve used and returned; anything
-    else (sphere transforms, new weights or basis, an undo, a reset) starts afresh, and so does
-    every ``CARRY_SOLVES``-th solve."""
+    else (sphere transforms, new weights or basis, coefficients set from outside, a reset) starts
+    afresh, and so does every ``CARRY_SOLVES``-th solve."""
 
     def __init__(self):
         self.key = None  # (G, G^T W, targets, returned X, quaternions) of the last solve
@@ -507,13 +508,18 @@ class SolveCarry:
                                                            quaternions))))
 
 
+def _other_terms(data, soft, Y):
+    """The energy at displacement Y but the spheres': lambda, the rotation-free term and the
+    soft constraints."""
+    return float(np.sum(Y * (data.Q_energy @ Y))) + soft.linear_energy(Y)
+
+
 def _local(data, targets, soft, Y, GY, quaternions):
     """Local step at displacement Y with edge displacements ``GY = G Y``: rotated targets
     (E nb, 3) for the right-hand side, and the energy of Y with those (optimal) rotations."""
     rotated, e = local_step(GY.reshape(data.weights.shape + (3,)), data.rest_edges, targets,
                             data.weights, quaternions)
-    e += float(np.sum(Y * (data.Q_energy @ Y))) + soft.linear_energy(Y)
-    return rotated.reshape(-1, 3), e
+    return rotated.reshape(-1, 3), e + _other_terms(data, soft, Y)
 
 
 class AndersonHistory:
@@ -673,14 +679,14 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     # iterations only multiply displacements.
     Y = np.array(X0, dtype=np.float64, copy=True)
     Y[:3, :3] -= np.eye(3)
-    if seed_rotations and iterations > 0:
+    seeding = seed_rotations and iterations > 0
+    if seeding:
         R0 = quaternions_to_matrices(quaternions)
         seeded = np.einsum("bjk,bik->bij", R0, targets) - data.rest_edges
         Y = _global_step(data, data.GtW @ seeded.reshape(-1, 3) + rhs0, Q)
-    seeded = seed_rotations and iterations > 0
-    if carry is not None and not seeded and carry.matches(data, targets, X0, quaternions):
+    if carry is not None and not seeding and carry.matches(data, targets, X0, quaternions):
         edges, rhs, rotated = carry.edges, carry.rhs, carry.rotated
-        e = carry.spheres_energy + float(np.sum(Y * (data.Q_energy @ Y))) + soft.linear_energy(Y)
+        e = carry.spheres_energy + _other_terms(data, soft, Y)
         carry.solves += 1
     else:
         edges = _RunningProduct(data.G, data.G32)     # G Y of the iterates
@@ -712,5 +718,5 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
     if carry is not None:
         carry.key = (data.G, data.GtW, targets, X, quaternions)
         carry.edges, carry.rhs, carry.rotated = edges, rhs, rotated
-        carry.spheres_energy = e - float(np.sum(Y * (data.Q_energy @ Y))) - soft.linear_energy(Y)
+        carry.spheres_energy = e - _other_terms(data, soft, Y)
     return X
