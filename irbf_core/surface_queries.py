@@ -36,6 +36,28 @@ class _SurfaceTrees:
         return tree
 
     @cached_property
+    def ray_scale(self):
+        """The factor that takes the median edge to length 1 for ray casting (see
+        :func:`first_hits`)."""
+        if self.F.shape[0] == 0:
+            return 1.0
+        edge = float(np.median(np.linalg.norm(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], axis=1)))
+        return 1.0 / edge if edge > 0 else 1.0
+
+    @cached_property
+    def ray_aabb(self):
+        """An AABB tree of the surface scaled by :attr:`ray_scale`, for :func:`first_hits`."""
+        import igl
+
+        tree = igl.AABB()
+        tree.init(self.ray_V, self.F)
+        return tree
+
+    @cached_property
+    def ray_V(self):
+        return np.ascontiguousarray(self.V * self.ray_scale)
+
+    @cached_property
     def winding(self):
         import igl
 
@@ -96,13 +118,29 @@ def nearest_points(V, F, Q):
 
 def first_hits(V, F, origins, directions):
     """The first triangle (k,) (-1 for none) each ray ``origins + t directions`` (k, 3) hits at
-    t >= 0, and its t (k,)."""
+    t >= 0, and its t (k,); a zero direction hits nothing.
+
+    libigl's ray-triangle test rejects a hit when ``dir . (e1 x e2)`` is below an absolute
+    1e-6 (its parallel-ray guard), so it misses triangles that a short ray crosses, or any ray
+    on a finely meshed small surface: a segment of a voxel across a slot's face went through
+    (libigl/libigl#2408). The rays are cast with unit directions against the surface scaled
+    so its median edge is 1, where that guard only drops rays within 1e-6 of the triangle's
+    plane; ``t`` is given back for the directions passed.
+    """
     trees = surface_trees(V, F)
     origins = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
     directions = np.ascontiguousarray(directions, dtype=np.float64).reshape(-1, 3)
     if origins.shape[0] == 0:
         return np.zeros(0, np.int64), np.zeros(0)
-    face, t, _ = trees.aabb.intersect_ray_first(trees.V, trees.F, origins, directions)
+    length = np.linalg.norm(directions, axis=1)
+    moving = length > 0
+    unit = np.divide(directions, length[:, None], out=np.zeros_like(directions),
+                     where=moving[:, None])
+    scale = trees.ray_scale
+    face, t, _ = trees.ray_aabb.intersect_ray_first(trees.ray_V, trees.F,
+                                                    np.ascontiguousarray(origins * scale), unit)
+    face = np.where(moving, face, -1)
+    t = np.where(face >= 0, t / (scale * np.where(moving, length, 1.0)), np.nan)
     return face, t
 
 

@@ -20,26 +20,73 @@ def surface():
     return np.ascontiguousarray(V, dtype=np.float64), np.ascontiguousarray(F, dtype=np.int64), Q
 
 
+def brute_first_hits(V, F, origins, directions):
+    """First hits of rays on every triangle (Moller-Trumbore in float64, no tolerance but
+    exact parallels): the reference for :func:`first_hits`."""
+    v0, e1, e2 = V[F[:, 0]], V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]
+    face = np.full(origins.shape[0], -1)
+    t = np.full(origins.shape[0], np.nan)
+    for k, (o, d) in enumerate(zip(origins, directions)):
+        p = np.cross(d, e2)
+        det = np.einsum("ij,ij->i", e1, p)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = o - v0
+            u = np.einsum("ij,ij->i", s, p) / det
+            q = np.cross(s, e1)
+            v = (q @ d) / det
+            tt = np.einsum("ij,ij->i", e2, q) / det
+        hit = (det != 0) & (u >= 0) & (v >= 0) & (u + v <= 1) & (tt >= 0)
+        if hit.any():
+            j = np.flatnonzero(hit)[np.argmin(tt[hit])]
+            face[k], t[k] = j, tt[j]
+    return face, t
+
+
 def test_answers_equal_libigl_in_and_out_of_a_block(surface):
     V, F, Q = surface
-    D = np.roll(Q, 7, axis=0) - Q
     expected_w = igl.fast_winding_number(V, F, Q)
     expected_d2, expected_face, expected_q = igl.point_mesh_squared_distance(Q, V, F)
-    tree = igl.AABB()
-    tree.init(V, F)
-    expected_hit, expected_t, _ = tree.intersect_ray_first(V, F, Q, D)
     for shared in (False, True):
         with shared_trees() if shared else nullcontext():
             assert np.array_equal(winding_numbers(V, F, Q), expected_w)
             d2, face, q = nearest_points(V, F, Q)
             assert np.array_equal(d2, expected_d2) and np.array_equal(q, expected_q)
             assert np.array_equal(face, expected_face)
-            hit, t = first_hits(V, F, Q, D)
-            assert np.array_equal(hit, expected_hit)
-            assert np.array_equal(t[hit >= 0], expected_t[expected_hit >= 0])
     # inside and outside the shape by winding number, as the capsule is
     assert np.all(np.abs(winding_numbers(V, F, np.zeros((1, 3)))) > 0.99)
     assert np.all(np.abs(winding_numbers(V, F, [[0.0, 0.0, 10.0]])) < 0.01)
+
+
+@pytest.mark.parametrize("scale, reach", [(1.0, 1.0), (1e-3, 0.05)])
+def test_first_hits_are_every_triangle_a_ray_crosses_first(surface, scale, reach):
+    """Long rays on the capsule, and rays a twentieth of a triangle long on the capsule made a
+    thousand times smaller (libigl's parallel-ray guard is absolute: alone, it lets such rays
+    through the surface); both in and out of a block."""
+    V, F, _ = surface
+    V = V * scale
+    edge = np.median(np.linalg.norm(V[F[:, 1]] - V[F[:, 0]], axis=1))
+    rng = np.random.default_rng(11)
+    # from points on the surface, nudged either way along random directions: each ray either
+    # crosses the surface within its length or not
+    bary = rng.dirichlet(np.ones(3), size=2000)
+    faces = rng.integers(len(F), size=2000)
+    on = np.einsum("ki,kij->kj", bary, V[F[faces]])
+    D = rng.normal(size=(2000, 3)) * reach * edge
+    D *= (reach * edge / np.linalg.norm(D, axis=1))[:, None]
+    O = on - rng.uniform(0.1, 0.9, size=(2000, 1)) * D
+    expected_face, expected_t = brute_first_hits(V, F, O, D)
+    assert np.mean((expected_face >= 0) & (expected_t <= 1.0)) > 0.9  # the rays do cross
+    for shared in (False, True):
+        with shared_trees() if shared else nullcontext():
+            face, t = first_hits(V, F, O, D)
+            assert np.array_equal(face >= 0, expected_face >= 0)
+            same = face == expected_face
+            # a ray through a shared edge may name either triangle, at the same t
+            assert np.mean(same) > 0.99
+            np.testing.assert_allclose(t[face >= 0], expected_t[face >= 0], rtol=1e-6,
+                                       atol=1e-9 * scale)
+    face, t = first_hits(V, F, O[:3], np.zeros((3, 3)))
+    assert np.all(face == -1) and np.all(np.isnan(t))
 
 
 def test_trees_are_built_once_per_surface_inside_a_block_only(surface):
