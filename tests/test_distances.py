@@ -7,7 +7,8 @@ from irbf_core import Deformer, Handle, IRBFParams
 from irbf_core.distances import DISTANCE_METHODS, make_interior_distance
 from irbf_core.distances.fmm import fmm_grid_distances
 from irbf_core.distances.grid import (SURFACE_INSET, UNREACHABLE, grid_with_at_most, make_domain,
-                                      source_voxels, surface_inset, visible_voxels)
+                                      segments_clear, source_voxels, surface_inset,
+                                      visible_voxels)
 from irbf_core.distances.heat import heat_grid_distances
 from irbf_core.frame import UnitFrame
 from irbf_core.sampling import sample_centers
@@ -329,3 +330,23 @@ def test_the_routes_take_every_contact_and_update_the_values_in_place():
     _route_back(base.T, D, vb, vi, np.full(5, 0.5))
     assert base[:, 0].tolist() == [1.5, 1.5, 2.5, 2.5, 2.5]
     assert np.all(base[:, 1] == 10.0)  # a centre that reaches no sphere changes nothing
+
+
+def test_segments_reach_the_surface_and_never_step_through_it():
+    """On a finely meshed capsule in the unit frame, the scale of a grid method's queries:
+    segments from inside to the surface's vertices are clear (a hit at the end is the end,
+    whichever way the rays are jittered), and short segments from just inside to just
+    outside, half a triangle long, are not (what a voxel-long step across a slot's face is)."""
+    from conftest import capsule
+
+    V, F = capsule(count=(64, 64))
+    V = UnitFrame.of(V).to_unit(V)
+    N = trimesh.Trimesh(V, F, process=False).vertex_normals
+    rng = np.random.default_rng(3)
+    ids = rng.choice(len(V), 400, replace=False)
+    edge = np.median(np.linalg.norm(V[F[:, 1]] - V[F[:, 0]], axis=1))
+    inside = V[ids] - rng.uniform(0.5, 4.0, size=(400, 1)) * edge * N[ids]
+    assert segments_clear(V, F, inside, V[ids]).all()
+    step = 0.25 * edge * N[ids]
+    assert not segments_clear(V, F, V[ids] - step, V[ids] + step).any()
+    assert segments_clear(V, F, V[ids] - 2 * step, V[ids] - step).all()

@@ -487,6 +487,8 @@ def surface_inset(V, F, spacing, ids=None, depth=SURFACE_INSET):
     return Q
 
 
+#: A ray's hit this many jitters (1e-7 of the diagonal) before a segment's end is the end.
+END_TOLERANCE = 10.0
 #: A direction off every axis, for nudging rays off mesh edges and vertices.
 _JITTER = np.array([0.5773, -0.3162, 0.7529])
 
@@ -509,7 +511,10 @@ def segments_clear(V, F, A, B, chunk=500_000):
             shift = sign * jitter * _JITTER
             d = b + shift - a
             face, t = first_hits(V, F, a, d)
-            out[s:s + chunk] &= (face < 0) | (t >= 1.0 - 1e-6)  # a hit at the end: B on the surface
+            # A hit at the end is B on the surface: the shifted end lies up to a jitter off
+            # it, which a grazing ray turns into a few jitters along the segment.
+            short = (1.0 - t) * np.linalg.norm(d, axis=1)
+            out[s:s + chunk] &= (face < 0) | (short <= END_TOLERANCE * jitter)
     return out
 
 
