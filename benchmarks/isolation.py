@@ -34,6 +34,19 @@ DEFAULT_SETTINGS = ["", "affine_gauge=1", "h=0.1", "h=0.15", "h=0.25", "lam=1e-5
                     "max_spheres=1500,max_overlap=0.9", "rank_tol=1e-7"]
 
 
+def irbf_params(distance, settings):
+    """IRBFParams of ``distance`` with ``settings`` (a dict); an unknown name exits with one line."""
+    from dataclasses import fields
+
+    from irbf_core import IRBFParams
+
+    unknown = sorted(set(settings) - {f.name for f in fields(IRBFParams)})
+    if unknown:
+        raise SystemExit(f"isolation.py: unknown setting {', '.join(unknown)} (use IRBFParams "
+                         "names, or affine_gauge)")
+    return IRBFParams(distance=distance, **settings)
+
+
 def family_leak(V, F, info, params, iterations=200):
     """(leak, energy, held energy) of a touching-parts member (see the module doc)."""
     from irbf_core import Deformer, Handle
@@ -55,10 +68,11 @@ def family_leak(V, F, info, params, iterations=200):
 
 
 def family(args):
-    from irbf_core import IRBFParams
+    import irbf_core.solver as solver
     from irbf_core.shapes import touching_parts
 
     settings = parse_settings(args.set)
+    solver.AFFINE_GAUGE = settings.pop("affine_gauge", 1e-9)
     seeds = range(args.first, args.first + args.family)
     members = [(seed, *touching_parts(seed)) for seed in seeds]
     print(f"{'member':8s} {'kind':8s} {'slot vox':>8s} {'bent':>5s} " + " ".join(
@@ -67,7 +81,7 @@ def family(args):
     for seed, V, F, info in members:
         cells = []
         for method in args.methods.split(","):
-            leak, e, held = family_leak(V, F, info, IRBFParams(distance=method, **settings))
+            leak, e, held = family_leak(V, F, info, irbf_params(method, settings))
             leaks[method].append(leak)
             cells.append(f"{100 * leak:12.1f} {e:10.3e} {held:10.3e}")
         print(f"{seed:<8d} {info['kind']:8s} {info['slot_voxels']:8.2f} {str(info['bent']):>5s} "
@@ -91,7 +105,7 @@ def main():
     if args.family:
         return family(args)
     import irbf_core.solver as solver
-    from irbf_core import Deformer, Handle, IRBFParams
+    from irbf_core import Deformer, Handle
     from irbf_core.rotations import fit_rotations_svd
     from irbf_core.shapes import tuning_fork
     from irbf_core.volume import winding_number_inside
@@ -117,7 +131,7 @@ def main():
     for setting in args.settings:
         params = parse_settings(setting)
         solver.AFFINE_GAUGE = params.pop("affine_gauge", 1e-9)
-        d = Deformer(V, F, IRBFParams(distance=args.distance, **params))
+        d = Deformer(V, F, irbf_params(args.distance, params))
         d.set_handles([Handle(base), Handle(left, lift), Handle(right)])
         d.solve(200)
         held_X = d.X.copy()
