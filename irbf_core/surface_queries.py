@@ -28,34 +28,27 @@ class _SurfaceTrees:
         self.lattices = {}  # resolution -> WindingLattice (:func:`shared_winding_lattice`)
 
     @cached_property
-    def aabb(self):
-        import igl
-
-        tree = igl.AABB()
-        tree.init(self.V, self.F)
-        return tree
-
-    @cached_property
-    def ray_scale(self):
-        """The factor that takes the median edge to length 1 for ray casting (see
-        :func:`first_hits`)."""
+    def scale(self):
+        """The power of two nearest to taking the median edge to length 1: the AABB tree holds
+        the surface scaled by it (see :func:`first_hits`); scaling by a power of two is exact,
+        so nearest points and distances come back to the bit."""
         if self.F.shape[0] == 0:
             return 1.0
         edge = float(np.median(np.linalg.norm(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], axis=1)))
-        return 1.0 / edge if edge > 0 else 1.0
+        return float(2.0 ** np.round(-np.log2(edge))) if edge > 0 else 1.0
 
     @cached_property
-    def ray_aabb(self):
-        """An AABB tree of the surface scaled by :attr:`ray_scale`, for :func:`first_hits`."""
+    def V_scaled(self):
+        return np.ascontiguousarray(self.V * self.scale)
+
+    @cached_property
+    def aabb(self):
+        """libigl's AABB tree of the surface scaled by :attr:`scale`."""
         import igl
 
         tree = igl.AABB()
-        tree.init(self.ray_V, self.F)
+        tree.init(self.V_scaled, self.F)
         return tree
-
-    @cached_property
-    def ray_V(self):
-        return np.ascontiguousarray(self.V * self.ray_scale)
 
     @cached_property
     def winding(self):
@@ -113,7 +106,8 @@ def nearest_points(V, F, Q):
     Q = np.ascontiguousarray(Q, dtype=np.float64).reshape(-1, 3)
     if Q.shape[0] == 0:
         return np.zeros(0), np.zeros(0, np.int64), np.zeros((0, 3))
-    return trees.aabb.squared_distance(trees.V, trees.F, Q)
+    d2, face, q = trees.aabb.squared_distance(trees.V_scaled, trees.F, Q * trees.scale)
+    return d2 / trees.scale ** 2, face, q / trees.scale
 
 
 def first_hits(V, F, origins, directions):
@@ -124,8 +118,9 @@ def first_hits(V, F, origins, directions):
     1e-6 (its parallel-ray guard), so it misses triangles that a short ray crosses, or any ray
     on a finely meshed small surface: a segment of a voxel across a slot's face went through
     (libigl/libigl#2408). The rays are cast with unit directions against the surface scaled
-    so its median edge is 1, where that guard only drops rays within 1e-6 of the triangle's
-    plane; ``t`` is given back for the directions passed.
+    by the power of two that takes its median edge nearest to 1 (:attr:`_SurfaceTrees.scale`),
+    where that guard only drops rays within about 1e-6 of a triangle's plane; ``t`` is given
+    back for the directions passed.
     """
     trees = surface_trees(V, F)
     origins = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
@@ -136,9 +131,9 @@ def first_hits(V, F, origins, directions):
     moving = length > 0
     unit = np.divide(directions, length[:, None], out=np.zeros_like(directions),
                      where=moving[:, None])
-    scale = trees.ray_scale
-    face, t, _ = trees.ray_aabb.intersect_ray_first(trees.ray_V, trees.F,
-                                                    np.ascontiguousarray(origins * scale), unit)
+    scale = trees.scale
+    face, t, _ = trees.aabb.intersect_ray_first(trees.V_scaled, trees.F,
+                                                np.ascontiguousarray(origins * scale), unit)
     face = np.where(moving, face, -1)
     t = np.where(face >= 0, t / (scale * np.where(moving, length, 1.0)), np.nan)
     return face, t
