@@ -35,16 +35,15 @@ DEFAULT_SETTINGS = ["", "affine_gauge=1", "h=0.1", "h=0.15", "h=0.25", "lam=1e-5
 
 
 def irbf_params(distance, settings):
-    """IRBFParams of ``distance`` with ``settings`` (a dict); an unknown name exits with one line."""
-    from dataclasses import fields
-
+    """IRBFParams of ``distance`` with ``settings`` (a dict); an unknown name or a bad value
+    exits with one line."""
     from irbf_core import IRBFParams
+    from irbf_core.errors import IRBFError
 
-    unknown = sorted(set(settings) - {f.name for f in fields(IRBFParams)})
-    if unknown:
-        raise SystemExit(f"isolation.py: unknown setting {', '.join(unknown)} (use IRBFParams "
-                         "names, or affine_gauge)")
-    return IRBFParams(distance=distance, **settings)
+    try:
+        return IRBFParams.from_dict({"distance": distance, **settings})
+    except IRBFError as error:
+        raise SystemExit(f"isolation.py: {error} (IRBFParams names, or affine_gauge)") from None
 
 
 def family_leak(V, F, info, params, iterations=200):
