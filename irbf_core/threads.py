@@ -11,10 +11,16 @@ Setting the limits costs about half a millisecond, so a frame sets them once: ne
 :func:`single_threaded` blocks cost nothing. One exception: the display of a large mesh (through
 proxies, or 16-bit rows from 20 MB up) streams tens of megabytes, so its numba passes run on
 every core (:func:`numba_on_every_core`) while BLAS stays limited.
+
+A process that shares the cores with others for its whole life (the editor's warming
+processes) limits itself once (:func:`limit_process_threads`): two warming processes with two
+threads each on two cores put FMM, MVC and Heat in the cache in 49.5 s, with one each in
+37.8 s (the armadillo, docs/changelog.md, 2026-12-18).
 """
 from __future__ import annotations
 
 import contextlib
+import os
 import threading
 
 _controller = None
@@ -58,6 +64,32 @@ def single_threaded():
     finally:
         _state.depth = 0
         numba.set_num_threads(previous)
+
+
+#: Environment variables the thread pools of libraries loaded later read when they start.
+THREAD_ENVIRONMENT = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                      "BLIS_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def limit_process_threads(threads):
+    """Limit BLAS, OpenMP and numba to ``threads`` threads for the rest of the calling process
+    (its calling thread, for numba): for a process that shares the cores with others all its
+    life. Libraries already loaded are limited through threadpoolctl, those loaded later by
+    the environment. Returns the number of threads."""
+    import numba
+
+    threads = max(1, int(threads))
+    for name in THREAD_ENVIRONMENT:
+        os.environ[name] = str(threads)
+    # numba first: it starts its threading layer (OpenMP's pool among them), which is then
+    # limited with the rest.
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    global _controller
+    _controller = None  # the pools loaded so far, the threading layer's included
+    controller = _blas()
+    if controller:
+        controller.limit(limits=threads)  # kept: the limits last as long as the process
+    return threads
 
 
 def parallel_calls_are_safe():

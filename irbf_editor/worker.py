@@ -7,7 +7,7 @@
   scripts).
 * :class:`Warmer`: the other distance methods precomputed ahead, into the on-disk cache, by
   :func:`irbf_core.warm_cache` in separate low-priority processes (``os.nice``, "spawn"
-  start; :data:`WARM_PROCESSES`), so that switching to a ready method is a cache hit (the
+  start; :data:`WARM_PROCESSES`, each on its share of the cores, :func:`warm_threads`), so that switching to a ready method is a cache hit (the
   editor's model then loads it into memory while it is idle). Pending jobs are cancelled when
   the mesh or a precomputation parameter changes.
 """
@@ -25,6 +25,14 @@ log = logging.getLogger("irbf_editor")
 WARM_NICENESS = 10
 #: Warming processes: one per core up to two (scikit-fmm and the heat solves use one core each).
 WARM_PROCESSES = max(1, min(2, os.cpu_count() or 1))
+
+
+def warm_threads(processes=None):
+    """Threads each warming process may use (BLAS, OpenMP, numba): the cores shared out
+    between the processes. More threads than that made the processes wait on each other
+    (:mod:`irbf_core.threads`)."""
+    processes = WARM_PROCESSES if processes is None else processes
+    return max(1, (os.cpu_count() or 1) // max(1, processes))
 
 
 def _message(exc):
@@ -165,12 +173,16 @@ class Precomputer:
 
 
 # ---------------------------------------------------------------------- the warming process
-def _lower_priority(niceness):
-    """Initializer of the warming process: run at low priority, and end with the editor (a
-    worker whose editor was killed, or never shut it down, would otherwise keep a core)."""
+def _start_warming_process(niceness, threads):
+    """Initializer of the warming process: run at low priority on ``threads`` threads, and end
+    with the editor (a worker whose editor was killed, or never shut it down, would otherwise
+    keep a core)."""
     import threading
     import time
 
+    from irbf_core.threads import limit_process_threads
+
+    limit_process_threads(threads)
     try:
         os.nice(niceness)
     except (AttributeError, OSError):  # no os.nice on this platform: run as is
@@ -219,7 +231,8 @@ class Warmer:
 
             self._executor = ProcessPoolExecutor(
                 max_workers=WARM_PROCESSES, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_lower_priority, initargs=(self.niceness,))
+                initializer=_start_warming_process,
+                initargs=(self.niceness, warm_threads(WARM_PROCESSES)))
         return self._executor
 
     def schedule(self, key, V, F, params, density=None, support=None):

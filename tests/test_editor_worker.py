@@ -3,14 +3,16 @@ the low-priority process that gets the other distance methods ready in the cache
 import os
 import time
 
+import numba
 import numpy as np
 import pytest
+import threadpoolctl
 
 from irbf_core import IRBFParams, save_mesh
 from irbf_core.shapes import tuning_fork
 from irbf_editor import EditorModel
 from irbf_editor.document import precompute_key
-from irbf_editor.worker import WARM_PROCESSES, Precomputer, Warmer
+from irbf_editor.worker import WARM_PROCESSES, Precomputer, Warmer, warm_threads
 
 
 @pytest.fixture(scope="module")
@@ -82,6 +84,10 @@ def test_other_methods_warm_in_a_niced_process_and_switching_keeps_the_pose(fork
     assert 1 <= len(pids) <= WARM_PROCESSES
     for pid in pids:
         assert os.getpriority(os.PRIO_PROCESS, pid) >= os.getpriority(os.PRIO_PROCESS, 0) + 10
+    # Each runs on its share of the cores: numba and every BLAS or OpenMP pool it loaded.
+    assert m.warmer._executor.submit(numba.get_num_threads).result(60) == warm_threads()
+    pools = m.warmer._executor.submit(threadpoolctl.threadpool_info).result(60)
+    assert pools and all(pool["num_threads"] <= warm_threads() for pool in pools), pools
     m.set_distance("fmm")
     m.wait(120)  # a cache hit, in the thread
     assert m.deformer.params.distance == "fmm" and m.deformer.cache_hit
