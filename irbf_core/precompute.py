@@ -7,7 +7,8 @@ Everything here depends only on the mesh and :data:`~irbf_core.params.IRBFParams
 (plus a density for adaptive sampling), so it is what the on-disk cache stores. It runs in two
 stages: :func:`precompute_shape` (grid, spheres, centres, proxy: the same for every distance
 method) and :func:`precompute_distances`. The cache keeps the first stage as an entry of its
-own, so a second method of the same shape computes only its distances.
+own, so a second method of the same shape computes only its distances; and the voxel domain
+a grid method works on (:func:`precompute_domain`), which Heat and MVC share.
 
 The geometric steps (voxel interior, spheres, the distances' inside tests) run on a closed-ish
 *support surface*; the basis rows are needed at the points that are posed. For a mesh both are
@@ -28,12 +29,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .distances import distance_from_arrays, make_interior_distance
+from .distances import DISTANCE_METHODS, distance_from_arrays, make_interior_distance
 from .distances.euclidean import pairwise_distances
-from .distances.grid import UNREACHABLE, surface_inset
+from .distances.grid import UNREACHABLE, VoxelDomain, surface_inset
 from .distances.repair import near_slits, repair_vertex_rows
 from .flat import shape_frame, symmetric_spheres
 from .frame import UnitFrame
+from .params import IRBFParams
 from .progress import Progress
 from .proxy import Proxy, build_proxy
 from .rigidity import structure_points
@@ -233,17 +235,52 @@ class Precomputation:
             cache_hit=True, support_V=shape.support_V, support_F=shape.support_F)
 
 
-def vertex_detour_points(distance, Vn, F, ids):
-    """Where ``distance`` samples its detour for the vertices ``ids`` of (Vn, F) in
-    ``D_vertices``: a little inside a closed surface for the grid methods
-    (:func:`~irbf_core.distances.grid.surface_inset`), the vertices themselves otherwise. A
-    mesh displayed through a proxy has no ``D_vertices``; its rows, the proxies' and the
-    constraints' alike, come from the distance at the vertices (one rule for all of them,
-    and no pass over millions of faces when a handle set changes)."""
-    domain = getattr(distance, "domain", None)
-    if domain is None:
-        return Vn[ids]
-    return surface_inset(Vn, F, domain.grid.spacing, ids)
+@dataclass
+class DomainStage:
+    """The voxels a grid method computes on, and where the vertices sample its detours: what
+    methods on the same grid share (Heat and MVC), a cache entry of its own.
+
+    Attributes
+    ----------
+    domain : VoxelDomain
+    inset : (r, 3) float64 array
+        Where each vertex's row in ``D_vertices`` samples the detour: a little inside a closed
+        surface (:func:`~irbf_core.distances.grid.surface_inset`). A mesh displayed through a
+        proxy has no ``D_vertices`` (r = 0); its rows, the proxies' and the constraints'
+        alike, come from the distance at the vertices (one rule for all of them, and no pass
+        over millions of faces when a handle set changes).
+    timings : dict
+    """
+
+    domain: VoxelDomain
+    inset: np.ndarray
+    timings: dict = field(default_factory=dict)
+
+    def to_arrays(self):
+        return {**{f"domain/{k}": v for k, v in self.domain.to_arrays().items()}, "inset": self.inset}
+
+    @staticmethod
+    def from_arrays(arrays, surface):
+        """Inverse of :meth:`to_arrays`; ``surface`` is the shape stage's support surface."""
+        domain = VoxelDomain.from_arrays(
+            {k[len("domain/"):]: v for k, v in arrays.items() if k.startswith("domain/")}, surface)
+        return DomainStage(domain=domain, inset=np.asarray(arrays["inset"], dtype=np.float64))
+
+
+def uses_domain(method):
+    """Whether distance ``method`` computes on a voxel domain (the grid methods)."""
+    return hasattr(DISTANCE_METHODS[method], "make_domain")
+
+
+def precompute_domain(shape, method):
+    """The :class:`DomainStage` of distance ``method`` (a grid method) for ``shape``
+    (:class:`ShapeStage`)."""
+    t = time.perf_counter()
+    domain = DISTANCE_METHODS[method].make_domain(shape.grid, *shape.surface)
+    n_rows = shape.Vn.shape[0] if shape.proxy is None else 0
+    inset = surface_inset(shape.Vn, shape.F, domain.grid.spacing, np.arange(n_rows))
+    return DomainStage(domain=domain, inset=np.asarray(inset, dtype=np.float64).reshape(-1, 3),
+                       timings={"domain": time.perf_counter() - t})
 
 
 def repair_grid_rows(D_vertices, Vn, F, centers, domain):
@@ -386,9 +423,10 @@ def precompute_shape(V, F, params, progress=None, density=None, support=None):
                       support_F=None if support is None else SF)
 
 
-def precompute_distances(shape, params, progress=None):
+def precompute_distances(shape, params, progress=None, domain=None):
     """The interior distances of ``params.distance`` from the centres of ``shape``
-    (:class:`ShapeStage`) to the spheres' diameters' ends and to every vertex. Returns
+    (:class:`ShapeStage`) to the spheres' diameters' ends and to every vertex; a grid method
+    works on ``domain`` (:class:`DomainStage`; :func:`precompute_domain` when None). Returns
     :class:`Precomputation`."""
     progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
     Sn, SF = shape.surface
@@ -397,8 +435,15 @@ def precompute_distances(shape, params, progress=None):
     t = time.perf_counter()
     progress.report("distances", 0.0)
     with shared_trees():
+        options = {}
+        if uses_domain(params.distance):
+            if domain is None:
+                domain = precompute_domain(shape, params.distance)
+            timings.update(domain.timings)
+            options["domain"] = domain.domain
         distance = make_interior_distance(params.distance, Sn, SF, centers, grid=shape.grid,
-                                          progress=progress.sub("distances"), spheres=spheres)
+                                          progress=progress.sub("distances"), spheres=spheres,
+                                          **options)
         plus, minus = structure_points(spheres.centers, spheres.radii)
         # One evaluation for both ends of every diameter (and below, for the vertices in
         # chunks): the fewer calls, the fewer Python-level passes over the grid.
@@ -408,7 +453,7 @@ def precompute_distances(shape, params, progress=None):
                            for D in (D_ends[:half], D_ends[half:]))
         n_rows = Vn.shape[0] if shape.proxy is None else 0
         D_vertices = np.empty((n_rows, centers.shape[0]), dtype=np.float32)
-        inset = vertex_detour_points(distance, Vn, shape.F, np.arange(n_rows))
+        inset = Vn[:n_rows] if domain is None else domain.inset
         for s in range(0, n_rows, CHUNK):
             D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK], detour_at=inset[s:s + CHUNK])
         domain = getattr(distance, "domain", None)
@@ -445,6 +490,20 @@ def shape_key(V, F, params, density=None, support=None):
     from dataclasses import replace
 
     return precompute_key(V, F, replace(params, distance="(shape stage)"), density, support)
+
+
+def domain_key(V, F, params, support=None):
+    """The cache key of :func:`precompute_domain`'s result. It depends on the grid, the support
+    surface and whether the vertices have rows (the proxy's settings), not on the spheres or
+    centres: methods on the same grid (the same ``DOMAIN_VOXELS``) share it, and so do settings
+    of the other stages."""
+    from dataclasses import replace
+
+    voxels = DISTANCE_METHODS[params.distance].DOMAIN_VOXELS
+    own = replace(IRBFParams(), distance=f"(domain of {voxels or 'the grid'})",
+                  grid_resolution=params.grid_resolution, proxy_threshold=params.proxy_threshold,
+                  proxy_size=params.proxy_size)
+    return precompute_key(V, F, own, None, support)
 
 
 def is_cached(V, F, params, density=None, cache=True, support=None):
@@ -503,7 +562,22 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
         if shape is None:
             shape = precompute_shape(V, F, params, progress, density, support)
             save_entry(skey, shape.to_arrays(), folder)
-        pre = precompute_distances(shape, params, progress)
+        domain = None
+        if uses_domain(params.distance):
+            progress.report("distances", 0.0)
+            t = time.perf_counter()
+            dkey = domain_key(V, F, params, support)
+            arrays = load_entry(dkey, folder)
+            try:
+                domain = None if arrays is None else DomainStage.from_arrays(arrays, shape.surface)
+            except (KeyError, ValueError, IndexError):
+                domain = None
+            if domain is None:
+                domain = precompute_domain(shape, params.distance)
+                save_entry(dkey, domain.to_arrays(), folder)
+            else:
+                domain.timings = {"domain_cache_load": time.perf_counter() - t}
+        pre = precompute_distances(shape, params, progress, domain)
     t = time.perf_counter()
     save_entry(key, pre.to_arrays(), folder)
     pre.timings["cache_save"] = time.perf_counter() - t

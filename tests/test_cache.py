@@ -1,12 +1,13 @@
 """The on-disk cache: hits give the same deformer, bad entries are rebuilt, it can be bypassed,
-and a second distance method of one shape reuses its spheres and centres."""
+and a second distance method of one shape reuses its spheres and centres (and, on the same
+grid, its voxel domain)."""
 import numpy as np
 import pytest
 from conftest import capsule, end_handles
 
 from irbf_core import Cancelled, Deformer, Handle, IRBFParams
 from irbf_core.cache import cache_key, load_entry
-from irbf_core.precompute import precompute, precompute_key, shape_key
+from irbf_core.precompute import domain_key, precompute, precompute_key, shape_key
 
 PARAMS = IRBFParams(n_centers=40, grid_resolution=32, distance="fmm")
 
@@ -168,6 +169,35 @@ def test_a_second_method_reuses_the_shape_stage(tmp_path, mesh):
     fresh = precompute(V, F, PARAMS)
     for name in ("sphere_centers", "sphere_radii", "centers", "D_vertices", "D_plus", "D_minus"):
         assert np.array_equal(second.pre.to_arrays()[name], fresh.to_arrays()[name]), name
+
+
+def test_heat_and_mvc_share_their_voxel_domain_and_fmm_keeps_its_own(tmp_path, mesh):
+    # Heat and MVC work on the same coarser grid: the second of them loads the domain (and the
+    # vertices' inset points) the first cached, and gets what a computation from scratch gets.
+    V, F = mesh
+    params = {m: IRBFParams(**{**PARAMS.to_dict(), "distance": m}) for m in ("mvc", "heat", "fmm")}
+    keys = {m: domain_key(V, F, p) for m, p in params.items()}
+    assert keys["mvc"] == keys["heat"] != keys["fmm"]
+    first = Deformer(V, F, params["mvc"], cache=tmp_path)
+    assert "domain" in first.timings
+    assert load_entry(keys["heat"], tmp_path) is not None
+    second = Deformer(V, F, params["heat"], cache=tmp_path)
+    assert "domain_cache_load" in second.timings and "domain" not in second.timings
+    fresh = precompute(V, F, params["heat"])
+    for name in ("D_vertices", "D_plus", "D_minus"):
+        assert np.array_equal(second.pre.to_arrays()[name], fresh.to_arrays()[name]), name
+    assert "domain" in Deformer(V, F, params["fmm"], cache=tmp_path).timings
+    # Other centres keep the domain; a damaged domain entry is computed again, to the same
+    # result.
+    more = IRBFParams(**{**params["heat"].to_dict(), "n_centers": 41})
+    assert domain_key(V, F, more) == keys["heat"]
+    path = tmp_path / f"{keys['heat']}.npz"
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    third = Deformer(V, F, more, cache=tmp_path)
+    assert "domain" in third.timings and "domain_cache_load" not in third.timings
+    assert np.array_equal(third.pre.D_vertices, precompute(V, F, more).D_vertices)
+    assert "domain_cache_load" in Deformer(V, F, IRBFParams(**{**more.to_dict(), "n_centers": 42}),
+                                           cache=tmp_path).timings
 
 
 @pytest.mark.parametrize("damage", ["truncate", "foreign"])

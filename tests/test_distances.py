@@ -266,8 +266,9 @@ def test_heat_keeps_its_directions_where_the_heat_underflows():
     frame, Vn, grid = unit(V, F, 96)
     top_of_left = frame.to_unit(np.array([[-0.135, 0.125, 1.5]]))
     right = V[:, 0] > 0.005
+    # On the whole 96-cell grid (43,650 voxels), not the method's coarser one.
     heat = make_interior_distance("heat", Vn, F, top_of_left, grid=grid, time_factor=0.04,
-                                  max_voxels=60000)
+                                  domain=make_domain(grid, Vn, F))
     d = heat(Vn[right])[:, 0] * frame.scale
     through_the_body = (1.5 - 0.25) + 0.27 + (V[right, 2] - 0.25)
     assert np.all(np.isfinite(d))

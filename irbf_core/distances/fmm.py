@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import IRBFError
-from .grid import UNREACHABLE, DetourDistance, make_domain, route_through_spheres, source_voxels
+from .grid import UNREACHABLE, DetourDistance, route_through_spheres, source_voxels
 
 
 def fmm_grid_distances(domain, centers, order=2, progress=None):
@@ -39,14 +39,16 @@ def fmm_grid_distances(domain, centers, order=2, progress=None):
     lo, hi = usable_ijk.min(axis=0), usable_ijk.max(axis=0) + 1
     box = tuple(slice(a, b) for a, b in zip(lo, hi))
     mask = ~domain.usable[box]
-    ijk_box = np.indices(mask.shape).reshape(3, -1).T + lo
-    P_box = grid.voxel_centers(ijk_box)
+    # The box's voxel centres per axis: a centre's straight distances to all of them are a
+    # broadcast of three axis terms, not a pass over (cells, 3) points per centre.
+    axes = [grid.origin[a] + grid.spacing * np.arange(lo[a], hi[a], dtype=np.float64) for a in range(3)]
     usable_in_box = ~mask.reshape(-1)
     radius, sources = source_voxels(domain, centers)
     box_of_usable = np.flatnonzero(usable_in_box)
     values = np.empty((centers.shape[0], int(usable_in_box.sum())), dtype=np.float32)
     for j, c in enumerate(centers):
-        euclid = np.linalg.norm(P_box - c, axis=1)
+        dx, dy, dz = ((axes[a] - c[a]) ** 2 for a in range(3))
+        euclid = np.sqrt((dx[:, None, None] + dy[None, :, None]) + dz[None, None, :]).reshape(-1)
         source = np.zeros(euclid.shape, dtype=bool)
         source[box_of_usable[sources[j]]] = True
         for _ in range(4):
@@ -89,15 +91,20 @@ class FMMDistance(DetourDistance):
         (:func:`~irbf_core.distances.grid.route_through_spheres`).
     order : int
         Order of the scikit-fmm scheme.
+    domain : VoxelDomain or None
+        The voxels to work on, made of ``grid`` when None (:meth:`make_domain`; a cached one
+        from :func:`irbf_core.precompute.precompute_domain`).
     """
 
     name = "fmm"
+    #: The grid it works on: the shape's own (None), not a coarser one.
+    DOMAIN_VOXELS = None
 
-    def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, order=2):
+    def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, order=2, domain=None):
         if grid is None:
             raise IRBFError("fmm needs the interior grid")
         self.centers = np.asarray(centers, dtype=np.float64)
-        domain = make_domain(grid, V, F)
+        domain = self.make_domain(grid, V, F) if domain is None else domain
         values, sources = fmm_grid_distances(domain, self.centers, order, progress)
         if spheres is not None:
             self.routes = route_through_spheres(values, self.centers, domain, spheres, V, F)

@@ -703,6 +703,17 @@ class DetourDistance:
     """
 
     routes = None
+    #: The method works on a grid of at most about this many inside voxels (None: the
+    #: shape's grid itself); methods with the same value share one domain.
+    DOMAIN_VOXELS = None
+
+    @classmethod
+    def make_domain(cls, grid, V, F):
+        """The :class:`VoxelDomain` the method computes on: of ``grid``, or of a coarser grid
+        of the same shape (:data:`DOMAIN_VOXELS`, :func:`grid_with_at_most`)."""
+        if cls.DOMAIN_VOXELS is not None:
+            grid = grid_with_at_most(grid, V, F, cls.DOMAIN_VOXELS)
+        return make_domain(grid, V, F)
 
     def _set_detour(self, domain, values_usable, sources, sigma=1.0):
         """Store the detour fields from grid distances (m, nu) on the usable voxels.

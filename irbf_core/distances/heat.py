@@ -14,8 +14,7 @@ from scipy.sparse import csgraph
 from scipy.sparse.linalg import splu
 
 from ..errors import IRBFError
-from .grid import (UNREACHABLE, DetourDistance, compact_index, grid_with_at_most, make_domain,
-                   route_through_spheres, source_voxels)
+from .grid import (UNREACHABLE, DetourDistance, compact_index, route_through_spheres, source_voxels)
 
 
 def _axis_edges(domain):
@@ -65,11 +64,13 @@ def _unit_directions(u, D, I, J, A):
     the mean of the voxel's edges along that axis (one-sided at the boundary)."""
     n = u.shape[0]
     du = D @ u  # (E, k)
-    grad = np.zeros((n, 3, u.shape[1]))
-    count = np.zeros((n, 3))
-    for end in (I, J):
-        np.add.at(grad, (end, A), du)
-        np.add.at(count, (end, A), 1.0)
+    # Each (voxel, axis) sums at most one edge of each end: one sparse product, not a
+    # scatter (np.add.at took 0.45 s of the armadillo's heat distances), same sums.
+    slot = np.concatenate([I, J]) * 3 + np.concatenate([A, A])
+    gather = sp.csr_matrix((np.ones(slot.size), (slot, np.tile(np.arange(I.size), 2))),
+                           shape=(3 * n, I.size))
+    grad = (gather @ du).reshape(n, 3, u.shape[1])
+    count = np.bincount(slot, minlength=3 * n).reshape(n, 3)
     grad /= np.maximum(count, 1.0)[:, :, None]
     # Scale before squaring: far from the source the gradient is ~1e-160, its square
     # underflows, and dividing by a zero norm gave "unit" vectors of length 1e134.
@@ -193,20 +194,22 @@ class HeatDistance(DetourDistance):
     time_factor : float
         ``t = (time_factor * h)^2`` with h the voxel size; 0.5 by measurement against ground
         truth (docs/distances.md).
-    max_voxels : int
-        The heat method runs on a grid of at most about this many inside voxels: its two
-        sparse factorisations grow like n^2 on a 3D grid, and the heat distance is smooth.
+    domain : VoxelDomain or None
+        The voxels to work on, made by :meth:`make_domain` when None (a cached one from
+        :func:`irbf_core.precompute.precompute_domain`).
     """
 
     name = "heat"
+    #: It runs on a grid of at most about this many inside voxels: its two sparse
+    #: factorisations grow like n^2 on a 3D grid, and the heat distance is smooth.
+    DOMAIN_VOXELS = 20000
 
     def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, time_factor=0.5,
-                 max_voxels=20000):
+                 domain=None):
         if grid is None:
             raise IRBFError("heat needs the interior grid")
-        grid = grid_with_at_most(grid, V, F, max_voxels)
         self.centers = np.asarray(centers, dtype=np.float64)
-        domain = make_domain(grid, V, F)
+        domain = self.make_domain(grid, V, F) if domain is None else domain
         values, sources = heat_grid_distances(domain, self.centers, time_factor, progress)
         if spheres is not None:
             self.routes = route_through_spheres(values, self.centers, domain, spheres, V, F)

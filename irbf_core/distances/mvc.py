@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 from ..errors import IRBFError
 from ..topology import boundary_edge_count, connected_parts, is_closed_and_oriented
 from .euclidean import pairwise_distances
-from .grid import (UNREACHABLE, DetourDistance, grid_with_at_most, make_domain, route_through_spheres,
+from .grid import (UNREACHABLE, DetourDistance, make_domain, route_through_spheres,
                    source_voxels)
 
 _EPS = 1e-9
@@ -335,22 +335,25 @@ class MVCDistance(DetourDistance):
         Paths through them reach parts thinner than a voxel.
     boundary_faces : int
         Size of the reduced boundary (the cost of the interpolation grows with it).
-    max_voxels : int
-        The interpolation runs on a grid of at most about this many inside voxels.
+    domain : VoxelDomain or None
+        The voxels to work on, made by :meth:`make_domain` when None (a cached one from
+        :func:`irbf_core.precompute.precompute_domain`).
     """
 
     name = "mvc"
+    #: The interpolation costs voxels x boundary faces: it runs on a grid of at most about
+    #: this many inside voxels, as the heat method does (the same domain, made once).
+    DOMAIN_VOXELS = 20000
 
     def __init__(self, V, F, centers, grid=None, progress=None, spheres=None, boundary_faces=2000,
-                 max_voxels=20000):
+                 domain=None):
         if grid is None:
             raise IRBFError("mvc needs the interior grid")
         V = np.asarray(V, dtype=np.float64)
         F = np.asarray(F, dtype=np.int64)
         self.centers = np.asarray(centers, dtype=np.float64)
-        # The interpolation costs voxels x boundary faces: a coarser grid of its own, as the
-        # heat method has (parts it does not resolve go through the spheres).
-        domain = make_domain(grid_with_at_most(grid, V, F, max_voxels), V, F)
+        # Parts the coarser grid does not resolve go through the spheres.
+        domain = self.make_domain(grid, V, F) if domain is None else domain
         BV, BF = (np.asarray(a) for a in reduced_boundary(V, F, grid, boundary_faces))
         BV, BF = BV.astype(np.float64), BF.astype(np.int64)
         if progress is not None:
