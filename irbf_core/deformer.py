@@ -145,8 +145,13 @@ class Deformer:
         last = self._last_rows
         if last is not None:
             old_ids, old_B, old_BtB = last
-            kept = np.isin(ids, old_ids, assume_unique=True)
-            gone = ~np.isin(old_ids, ids, assume_unique=True)
+            # Membership through a mask over the vertices: np.isin sorted both id sets.
+            member = np.zeros(self.V.shape[0], dtype=bool)
+            member[old_ids] = True
+            kept = member[ids]
+            member[old_ids] = False
+            member[ids] = True
+            gone = ~member[old_ids]
         if last is None or (ids.size - kept.sum()) + gone.sum() > ids.size // 2:
             B = rows(ids)
             BtB = B.T @ B
@@ -154,7 +159,11 @@ class Deformer:
             B = np.empty((ids.size, self.rank + AFFINE_ROWS))
             new = rows(ids[~kept])
             _merge_rows(kept, old_B, gone, new, B)
-            BtB = old_BtB + new.T @ new - old_B[gone].T @ old_B[gone]
+            BtB = old_BtB.copy()
+            if new.shape[0]:
+                BtB += new.T @ new
+            if gone.any():
+                BtB -= old_B[gone].T @ old_B[gone]
         self._last_rows = (ids, B, BtB)
         return B, BtB
 

@@ -30,7 +30,10 @@ class Handle:
     name: str = ""
 
     def __post_init__(self):
-        self.vertices = np.unique(np.asarray(self.vertices, dtype=np.int64).reshape(-1))
+        v = np.asarray(self.vertices, dtype=np.int64).reshape(-1)
+        # Already sorted and unique (the editor's handles, every new handle set): kept as they
+        # are, where np.unique sorted thousands of ids again (0.5 ms per handle).
+        self.vertices = v if v.size < 2 or bool(np.all(v[1:] > v[:-1])) else np.unique(v)
         self.transform = np.asarray(self.transform, dtype=np.float64).reshape(4, 4)
 
     @property

@@ -247,8 +247,19 @@ def _inverse_from_cholesky(U):
     inverse, info = scipy.linalg.lapack.dpotri(U, lower=0)
     if info != 0:
         raise IRBFError("the global system is not positive definite; increase lambda")
-    upper = np.triu(inverse)
-    return upper + np.triu(upper, 1).T
+    inverse = np.ascontiguousarray(inverse)
+    _mirror_upper(inverse)
+    return inverse
+
+
+@numba.njit(cache=True)
+def _mirror_upper(A):
+    """Copy the upper triangle of square ``A`` onto its lower one, in place (potri fills only
+    the upper one; np.triu's masks took 0.3 ms of a new handle set for K = 139)."""
+    n = A.shape[0]
+    for i in range(n):
+        for j in range(i + 1, n):
+            A[j, i] = A[i, j]
 
 
 def _hard_factor(H, B):
