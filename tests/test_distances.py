@@ -351,3 +351,27 @@ def test_segments_reach_the_surface_and_never_step_through_it():
     step = 0.25 * edge * N[ids]
     assert not segments_clear(V, F, V[ids] - step, V[ids] + step).any()
     assert segments_clear(V, F, V[ids] - 2 * step, V[ids] - step).all()
+
+
+def test_the_visibility_graph_paths_are_scipys_floyd_warshall():
+    import scipy.sparse as sp
+    from scipy.sparse import csgraph
+
+    from irbf_core.distances.mvc import _floyd_warshall
+
+    rng = np.random.default_rng(3)
+    n = 120
+    P = rng.normal(size=(n, 3))
+    I, J = np.triu_indices(n, 1)
+    keep = rng.random(I.size) < 0.08  # sparse enough that many shortest paths have hops
+    keep[(I >= 100) | (J >= 100)] = False  # and two parts that do not connect
+    length = np.linalg.norm(P[I] - P[J], axis=1) * rng.uniform(0.2, 1.0, I.size)  # not metric
+    reference = csgraph.shortest_path(sp.csr_matrix((length[keep], (I[keep], J[keep])), shape=(n, n)),
+                                      method="FW", directed=False)
+    D = np.full((n, n), np.inf)
+    D[I[keep], J[keep]] = D[J[keep], I[keep]] = length[keep]
+    np.fill_diagonal(D, 0.0)
+    _floyd_warshall(D)
+    assert np.array_equal(D, reference)
+    assert np.isinf(D[0, 110]) and np.all(D[:100, :100] < np.inf)
+    assert np.any(D[I[keep], J[keep]] < length[keep])  # some direct edges were beaten
