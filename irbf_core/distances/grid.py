@@ -506,15 +506,19 @@ def segments_clear(V, F, A, B, chunk=500_000):
         return out
     jitter = 1e-7 * float(np.linalg.norm(np.ptp(V, axis=0)))
     for s in range(0, A.shape[0], chunk):
-        a, b = A[s:s + chunk], B[s:s + chunk]
+        alive = np.arange(s, min(s + chunk, A.shape[0]))
         for sign in (1.0, -1.0):
+            # The second direction only for the segments the first found clear.
+            a, b = A[alive], B[alive]
             shift = sign * jitter * _JITTER
             d = b + shift - a
             face, t = first_hits(V, F, a, d)
             # A hit at the end is B on the surface: the shifted end lies up to a jitter off
             # it, which a grazing ray turns into a few jitters along the segment.
             short = (1.0 - t) * np.linalg.norm(d, axis=1)
-            out[s:s + chunk] &= (face < 0) | (short <= END_TOLERANCE * jitter)
+            clear = (face < 0) | (short <= END_TOLERANCE * jitter)
+            out[alive[~clear]] = False
+            alive = alive[clear]
     return out
 
 
