@@ -456,9 +456,8 @@ def precompute_distances(shape, params, progress=None, domain=None):
         inset = Vn[:n_rows] if domain is None else domain.inset
         for s in range(0, n_rows, CHUNK):
             D_vertices[s:s + CHUNK] = distance(Vn[s:s + CHUNK], detour_at=inset[s:s + CHUNK])
-        domain = getattr(distance, "domain", None)
         if n_rows and shape.F.size and domain is not None:
-            repair_grid_rows(D_vertices, Vn, shape.F, centers, domain)
+            repair_grid_rows(D_vertices, Vn, shape.F, centers, domain.domain)
     timings["distances"] = time.perf_counter() - t
     return Precomputation(frame=shape.frame, Vn=Vn, F=shape.F, grid=shape.grid, spheres=spheres,
                           centers=centers, distance=distance, D_plus=D_plus, D_minus=D_minus,

@@ -7,9 +7,10 @@
   scripts).
 * :class:`Warmer`: the other distance methods precomputed ahead, into the on-disk cache, by
   :func:`irbf_core.warm_cache` in separate low-priority processes (``os.nice``, "spawn"
-  start; :data:`WARM_PROCESSES`, each on its share of the cores, :func:`warm_threads`), so that switching to a ready method is a cache hit (the
-  editor's model then loads it into memory while it is idle). Pending jobs are cancelled when
-  the mesh or a precomputation parameter changes.
+  start; :data:`WARM_PROCESSES`, each on its share of the cores, :func:`warm_threads`), so
+  that switching to a ready method is a cache hit (the editor's model then loads it into
+  memory while it is idle). Pending jobs are cancelled when the mesh or a precomputation
+  parameter changes.
 """
 from __future__ import annotations
 
