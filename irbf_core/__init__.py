@@ -31,14 +31,14 @@ from .sampling import SAMPLING_METHODS
 from .shapes import creature, tuning_fork
 from .symmetry import (detect_symmetry, mirror_map, mirror_plane, mirror_region, reflect_points,
                        reflect_transform)
-from .threads import single_threaded
+from .threads import limit_process_threads, single_threaded
 from .transforms import interpolate, nudge, transform_fields, transform_from_fields
 from .version import __version__
 
 __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_mesh",
            "save_mesh", "load_pose_json", "save_pose_json", "load_sel_def", "atomic_write",
            "cache_dir", "mesh_hash", "warm_cache", "warm_kernels", "single_threaded",
-           "DISTANCE_METHODS", "DISTANCE_LABELS",
+           "limit_process_threads", "DISTANCE_METHODS", "DISTANCE_LABELS",
            "SAMPLING_METHODS", "VertexStretch", "creature", "tuning_fork",
            "SurfaceGraph", "default_region_radius", "geodesic_disc", "grow_region", "shrink_region",
            "part_at", "detect_symmetry", "mirror_map", "mirror_plane", "mirror_region",

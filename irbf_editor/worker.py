@@ -181,7 +181,7 @@ def _start_warming_process(niceness, threads):
     import threading
     import time
 
-    from irbf_core.threads import limit_process_threads
+    from irbf_core import limit_process_threads
 
     limit_process_threads(threads)
     try:
