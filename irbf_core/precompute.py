@@ -224,15 +224,19 @@ class Precomputation:
         a = arrays
         if a["D_vertices"].shape[0] != (V.shape[0] if shape.proxy is None else 0):
             raise ValueError("the cached distances are for another vertex count")
-        dist = distance_from_arrays(
-            distance, {k[len("distance/"):]: v for k, v in a.items() if k.startswith("distance/")},
-            surface=shape.surface)
+        dist = distance_from_arrays(distance, _prefixed(a, "distance/"), surface=shape.surface)
         return Precomputation(
             frame=shape.frame, Vn=shape.Vn, F=F, grid=shape.grid, spheres=shape.spheres,
             centers=shape.centers, distance=dist, D_plus=a["D_plus"].astype(np.float64),
             D_minus=a["D_minus"].astype(np.float64),
             D_vertices=a["D_vertices"].astype(np.float32, copy=False), proxy=shape.proxy,
             cache_hit=True, support_V=shape.support_V, support_F=shape.support_F)
+
+
+def _prefixed(arrays, prefix):
+    """The arrays whose names start with ``prefix``, under the rest of their names (an object
+    stored inside another's cache entry)."""
+    return {k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}
 
 
 @dataclass
@@ -262,8 +266,7 @@ class DomainStage:
     @staticmethod
     def from_arrays(arrays, surface):
         """Inverse of :meth:`to_arrays`; ``surface`` is the shape stage's support surface."""
-        domain = VoxelDomain.from_arrays(
-            {k[len("domain/"):]: v for k, v in arrays.items() if k.startswith("domain/")}, surface)
+        domain = VoxelDomain.from_arrays(_prefixed(arrays, "domain/"), surface)
         return DomainStage(domain=domain, inset=np.asarray(arrays["inset"], dtype=np.float64))
 
 
@@ -531,32 +534,20 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
     Precomputation
         With ``cache_hit`` True when it came from the cache.
     """
-    from .cache import load_entry, save_entry
+    from .cache import save_entry
 
     progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
     if not cache:
         return precompute(V, F, params, progress, density, support)
     folder = None if cache is True else cache
-    t = time.perf_counter()
     key = precompute_key(V, F, params, density, support)
-    arrays = load_entry(key, folder)
-    if arrays is not None:
-        try:
-            pre = Precomputation.from_arrays(arrays, V, F, params.distance, support)
-            pre.timings = {"cache_load": time.perf_counter() - t}
-            return pre
-        except (KeyError, ValueError, IndexError):
-            pass  # an entry of another layout: computed again and replaced
-    shape = None
-    t = time.perf_counter()
+    pre = _load_stage(key, folder, "cache_load",
+                      lambda a: Precomputation.from_arrays(a, V, F, params.distance, support))
+    if pre is not None:
+        return pre
     skey = shape_key(V, F, params, density, support)
-    arrays = load_entry(skey, folder)
-    if arrays is not None:
-        try:
-            shape = ShapeStage.from_arrays(arrays, V, F, support)
-            shape.timings = {"shape_cache_load": time.perf_counter() - t}
-        except (KeyError, ValueError, IndexError):
-            shape = None
+    shape = _load_stage(skey, folder, "shape_cache_load",
+                        lambda a: ShapeStage.from_arrays(a, V, F, support))
     with shared_trees():
         if shape is None:
             shape = precompute_shape(V, F, params, progress, density, support)
@@ -564,20 +555,32 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
         domain = None
         if uses_domain(params.distance):
             progress.report("distances", 0.0)
-            t = time.perf_counter()
             dkey = domain_key(V, F, params, support)
-            arrays = load_entry(dkey, folder)
-            try:
-                domain = None if arrays is None else DomainStage.from_arrays(arrays, shape.surface)
-            except (KeyError, ValueError, IndexError):
-                domain = None
+            domain = _load_stage(dkey, folder, "domain_cache_load",
+                                 lambda a: DomainStage.from_arrays(a, shape.surface))
             if domain is None:
                 domain = precompute_domain(shape, params.distance)
                 save_entry(dkey, domain.to_arrays(), folder)
-            else:
-                domain.timings = {"domain_cache_load": time.perf_counter() - t}
         pre = precompute_distances(shape, params, progress, domain)
     t = time.perf_counter()
     save_entry(key, pre.to_arrays(), folder)
     pre.timings["cache_save"] = time.perf_counter() - t
     return pre
+
+
+def _load_stage(key, folder, label, read):
+    """The stage ``read(arrays)`` makes of the cache entry ``key``, its load time in
+    ``timings[label]``; None when there is no entry or it has another layout (it is then
+    computed again and replaced)."""
+    from .cache import load_entry
+
+    t = time.perf_counter()
+    arrays = load_entry(key, folder)
+    if arrays is None:
+        return None
+    try:
+        stage = read(arrays)
+    except (KeyError, ValueError, IndexError):
+        return None
+    stage.timings = {label: time.perf_counter() - t}
+    return stage
