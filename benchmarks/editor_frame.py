@@ -9,9 +9,9 @@ A frame is what ``EditorModel.step`` does during a drag: move the handles
 positions of every vertex. An anchor holds the lowest 3% of the mesh along its longest axis and
 a handle the highest 3%, moved 0.4% of the diagonal per frame. Every 20th frame the handle set
 changes (a vertex more in the handle): that frame also refactors. Reported: the median and the
-worst frame, the first frame after a new handle set (median and worst), the very first frame
-after opening, and one iteration of libigl's ARAP (``igl.arap_solve`` with ``max_iter = 1``) on
-the same mesh and constraints. ``--busy N`` runs N busy neighbour processes for the whole
+worst frame, the display's median share of a frame, the first frame after a new handle set
+(median and worst), the very first frame after opening, and one iteration of libigl's ARAP
+(``igl.arap_solve`` with ``max_iter = 1``) on the same mesh and constraints. ``--busy N`` runs N busy neighbour processes for the whole
 measurement: a Python loop (one core each), or numpy matrix products (``blas``: BLAS threads);
 ``--busy-niceness 10`` runs them at the priority of the editor's warming processes.
 """
@@ -81,6 +81,8 @@ def main():
     try:
         time.sleep(0.5 if others else 0.0)
 
+        displays = []
+
         def frame(T, handles=None):
             t = time.perf_counter()
             with single_threaded():  # as EditorModel.step: the thread limits set once a frame
@@ -89,8 +91,11 @@ def main():
                 else:
                     d.set_handle_transforms([np.eye(4), T])
                 d.solve(args.iterations)
+                shown = time.perf_counter()
                 d.display_vertices()
-            return time.perf_counter() - t
+            end = time.perf_counter()
+            displays.append(end - shown)
+            return end - t
 
         T = np.eye(4)
         first_open = frame(T, [Handle(anchor), Handle(tip, T)])
@@ -113,11 +118,11 @@ def main():
           f"{args.iterations} iterations per frame, {args.busy} busy {args.busy_kind} neighbour(s) "
           f"at niceness {args.busy_niceness}, "
           f"{os.cpu_count()} cores")
-    print(f"{'median frame':>14s} {'worst frame':>12s} {'new set median':>15s} {'new set worst':>14s} "
-          f"{'first frame':>12s} {'ARAP it':>8s} {'median / ARAP':>14s}")
-    print(f"{np.median(frames):11.2f} ms {frames.max():9.2f} ms {np.median(refactor):12.2f} ms "
-          f"{refactor.max():11.2f} ms {1e3 * first_open:9.2f} ms {1e3 * arap:5.1f} ms "
-          f"{np.median(frames) / (1e3 * arap):14.3f}")
+    print(f"{'median frame':>14s} {'of it display':>14s} {'worst frame':>12s} {'new set median':>15s} "
+          f"{'new set worst':>14s} {'first frame':>12s} {'ARAP it':>8s} {'median / ARAP':>14s}")
+    print(f"{np.median(frames):11.2f} ms {1e3 * np.median(displays):11.2f} ms {frames.max():9.2f} ms "
+          f"{np.median(refactor):12.2f} ms {refactor.max():11.2f} ms {1e3 * first_open:9.2f} ms "
+          f"{1e3 * arap:5.1f} ms {np.median(frames) / (1e3 * arap):14.3f}")
 
 
 if __name__ == "__main__":

@@ -89,34 +89,81 @@ def quantized_positions(rows, X):
     return out.T
 
 
+#: Code rows summed per pass over the vertices: each pass reads and writes the (3, n) output
+#: once for this many rows instead of once per row, which is what bounds a one-row-at-a-time
+#: loop (armadillo, 135 rows, one thread: 4.2 -> 2.0 ms; docs/changelog.md, 2026-12-18). Both
+#: kernels below spell the eight rows out, so the compiler unrolls them and vectorises along
+#: the vertices.
+ROWS_PER_PASS = 8
+
+
 @numba.njit(cache=True)
 def _accumulate(codes, coefficients, out):
-    """``out (3, n) += coefficients^T codes``, row by row of the codes: each row is read once
-    and the inner loop runs over contiguous vertices (vectorised by the compiler)."""
+    """``out (3, n) += coefficients^T codes``: ``ROWS_PER_PASS`` rows at a time summed in
+    float32 and added to the output, then the remaining rows one by one."""
     r, n = codes.shape
-    for k in range(r):
-        c0, c1, c2 = coefficients[k, 0], coefficients[k, 1], coefficients[k, 2]
+    o0, o1, o2 = out[0], out[1], out[2]
+    k = 0
+    while k + ROWS_PER_PASS <= r:
+        c = coefficients[k:k + ROWS_PER_PASS]
+        rows = codes[k:k + ROWS_PER_PASS]
         for v in range(n):
-            q = np.float32(codes[k, v])
-            out[0, v] += c0 * q
-            out[1, v] += c1 * q
-            out[2, v] += c2 * q
+            s0 = np.float32(0.0)
+            s1 = np.float32(0.0)
+            s2 = np.float32(0.0)
+            for j in range(ROWS_PER_PASS):
+                q = np.float32(rows[j, v])
+                s0 += c[j, 0] * q
+                s1 += c[j, 1] * q
+                s2 += c[j, 2] * q
+            o0[v] += s0
+            o1[v] += s1
+            o2[v] += s2
+        k += ROWS_PER_PASS
+    _accumulate_rest(codes, coefficients, out, k, 0, n)
+
+
+@numba.njit(cache=True)
+def _accumulate_rest(codes, coefficients, out, first, s, e):
+    """Rows ``first:`` of the accumulation one by one, over vertices ``s:e``."""
+    o0, o1, o2 = out[0, s:e], out[1, s:e], out[2, s:e]
+    for k in range(first, codes.shape[0]):
+        c0, c1, c2 = coefficients[k, 0], coefficients[k, 1], coefficients[k, 2]
+        row = codes[k, s:e]
+        for v in range(e - s):
+            q = np.float32(row[v])
+            o0[v] += c0 * q
+            o1[v] += c1 * q
+            o2[v] += c2 * q
 
 
 @numba.njit(cache=True, parallel=True)
 def _accumulate_shares(codes, coefficients, out, parts):
     """:func:`_accumulate` with the vertices cut into ``parts`` contiguous shares, one per
-    thread; each vertex sums its rows in the same order, so the result is the same to the bit."""
+    thread. Every vertex adds its rows in the same order, so the result is the same to the bit.
+
+    The eight rows are named one by one: inside numba's parallel loop, the loop over them of
+    :func:`_accumulate` is not unrolled and the vertices' loop runs unvectorised, 6x slower;
+    alone, the named rows run 1.5x slower than that loop."""
     r, n = codes.shape
     size = (n + parts - 1) // parts
+    last = r - r % ROWS_PER_PASS
     for p in numba.prange(parts):
         s, e = p * size, min(n, (p + 1) * size)
         o0, o1, o2 = out[0, s:e], out[1, s:e], out[2, s:e]
-        for k in range(r):
-            c0, c1, c2 = coefficients[k, 0], coefficients[k, 1], coefficients[k, 2]
-            row = codes[k, s:e]
+        for k in range(0, last, ROWS_PER_PASS):
+            r0, r1, r2, r3 = codes[k, s:e], codes[k + 1, s:e], codes[k + 2, s:e], codes[k + 3, s:e]
+            r4, r5, r6, r7 = codes[k + 4, s:e], codes[k + 5, s:e], codes[k + 6, s:e], codes[k + 7, s:e]
+            c = coefficients[k:k + ROWS_PER_PASS]
             for v in range(e - s):
-                q = np.float32(row[v])
-                o0[v] += c0 * q
-                o1[v] += c1 * q
-                o2[v] += c2 * q
+                q0, q1, q2, q3 = (np.float32(r0[v]), np.float32(r1[v]), np.float32(r2[v]),
+                                  np.float32(r3[v]))
+                q4, q5, q6, q7 = (np.float32(r4[v]), np.float32(r5[v]), np.float32(r6[v]),
+                                  np.float32(r7[v]))
+                o0[v] += (c[0, 0] * q0 + c[1, 0] * q1 + c[2, 0] * q2 + c[3, 0] * q3
+                          + c[4, 0] * q4 + c[5, 0] * q5 + c[6, 0] * q6 + c[7, 0] * q7)
+                o1[v] += (c[0, 1] * q0 + c[1, 1] * q1 + c[2, 1] * q2 + c[3, 1] * q3
+                          + c[4, 1] * q4 + c[5, 1] * q5 + c[6, 1] * q6 + c[7, 1] * q7)
+                o2[v] += (c[0, 2] * q0 + c[1, 2] * q1 + c[2, 2] * q2 + c[3, 2] * q3
+                          + c[4, 2] * q4 + c[5, 2] * q5 + c[6, 2] * q6 + c[7, 2] * q7)
+        _accumulate_rest(codes, coefficients, out, last, s, e)

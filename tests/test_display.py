@@ -78,7 +78,7 @@ def test_large_rows_are_read_by_every_core_with_the_same_result(monkeypatch):
 
     import irbf_core.display as display
 
-    rows = random_rows(4, r=40, n=10_001)  # a count of vertices no share count divides
+    rows = random_rows(4, r=43, n=10_001)  # eight-row passes and a rest; vertices no share count divides
     X = np.random.default_rng(5).normal(size=(rows.shape[0], 3))
     q = quantize_rows(rows)
     one_pass = quantized_positions(q, X)

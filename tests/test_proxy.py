@@ -52,6 +52,21 @@ def test_taylor_step_reproduces_a_linear_field():
     assert np.allclose(value[proxy.nearest] + step, V @ L, atol=1e-5)
 
 
+def test_proxy_values_are_the_product_of_rows_and_coefficients():
+    # Eight rows a pass and the rest one by one, over column blocks of 4096 and a short last
+    # block: every path of the kernel against the float64 product.
+    from irbf_core.proxy import _proxy_values
+
+    rng = np.random.default_rng(2)
+    for r in (5, 8, 21):
+        rows_T = rng.normal(size=(r, 9000)).astype(np.float32)
+        a = rng.normal(size=(r, 3)).astype(np.float32)
+        out = np.full((3, rows_T.shape[1]), np.nan, dtype=np.float32)
+        _proxy_values(a, rows_T, out)
+        exact = (rows_T.T.astype(np.float64) @ a.astype(np.float64)).T
+        assert np.abs(out - exact).max() < 1e-5 * np.abs(exact).max()
+
+
 @pytest.fixture(scope="module")
 def posed():
     V, F = fine_capsule()
