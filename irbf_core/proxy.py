@@ -214,14 +214,20 @@ def _proxy_values(a, rows_T, out):
 
 @numba.njit(cache=True, fastmath=True, parallel=True)
 def _taylor_from_proxy(points, A, t, nearest, offsets, values, n_p, out):
+    # Each proxy's twelve values (its value and its three derivatives, x y z each) gathered
+    # into one row first: a vertex then reads one row instead of twelve places of ``values``.
+    table = np.empty((n_p, 12), dtype=np.float32)
+    for q in numba.prange(n_p):
+        for j in range(4):
+            for c in range(3):
+                table[q, 3 * j + c] = values[c, j * n_p + q]
     for v in numba.prange(points.shape[0]):
         q = nearest[v]
         dx, dy, dz = offsets[v, 0], offsets[v, 1], offsets[v, 2]
         x, y, z = points[v, 0], points[v, 1], points[v, 2]
         for c in range(3):
-            out[v, c] = (A[0, c] * x + A[1, c] * y + A[2, c] * z + t[c] + values[c, q]
-                         + dx * values[c, n_p + q] + dy * values[c, 2 * n_p + q]
-                         + dz * values[c, 3 * n_p + q])
+            out[v, c] = (A[0, c] * x + A[1, c] * y + A[2, c] * z + t[c] + table[q, c]
+                         + dx * table[q, 3 + c] + dy * table[q, 6 + c] + dz * table[q, 9 + c])
 
 
 def display_positions(points, A, t, proxy, rows_T, a):
