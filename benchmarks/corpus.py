@@ -70,6 +70,9 @@ def main():
         names = args.meshes.split(",")
     names += [g for g in args.generated.split(",") if g]
     methods = [m for m in args.methods.split(",") if m]
+    unknown = [p for p in args.poses.split(",") if p and p not in POSES]
+    if unknown:  # the survey models get their own pose, "survey", without asking
+        ap.error(f"unknown pose '{unknown[0]}' (use some of: {', '.join(POSES)})")
     settings = parse_settings(args.set)
     rows = []
     header = (f"{'mesh':22s} {'pose':7s} {'method':10s} {'max':>7s} {'p99.9':>6s} {'volume':>7s} "
