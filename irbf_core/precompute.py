@@ -494,14 +494,15 @@ def shape_key(V, F, params, density=None, support=None):
     return precompute_key(V, F, replace(params, distance="(shape stage)"), density, support)
 
 
-def domain_key(V, F, params, support=None):
-    """The cache key of :func:`precompute_domain`'s result. It depends on the grid, the support
-    surface and whether the vertices have rows (the proxy's settings), not on the spheres or
-    centres: methods on the same grid (the same ``DOMAIN_VOXELS``) share it, and so do settings
-    of the other stages."""
+def domain_key(V, F, params, grid, support=None):
+    """The cache key of :func:`precompute_domain`'s result for the shape whose interior grid is
+    ``grid`` (:attr:`ShapeStage.grid`). It depends on the grid the method computes on, the
+    support surface and whether the vertices have rows (the proxy's settings), not on the
+    spheres or centres: methods on the same grid share it (FMM, Heat and MVC on a shape whose
+    grid is within Heat's and MVC's voxel budget), and so do settings of the other stages."""
     from dataclasses import replace
 
-    voxels = DISTANCE_METHODS[params.distance].DOMAIN_VOXELS
+    voxels = DISTANCE_METHODS[params.distance].domain_budget(grid)
     own = replace(IRBFParams(), distance=f"(domain of {voxels or 'the grid'})",
                   grid_resolution=params.grid_resolution, proxy_threshold=params.proxy_threshold,
                   proxy_size=params.proxy_size)
@@ -555,7 +556,7 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
         domain = None
         if uses_domain(params.distance):
             progress.report("distances", 0.0)
-            dkey = domain_key(V, F, params, support)
+            dkey = domain_key(V, F, params, shape.grid, support)
             domain = _load_stage(dkey, folder, "domain_cache_load",
                                  lambda a: DomainStage.from_arrays(a, shape.surface))
             if domain is None:

@@ -171,14 +171,20 @@ def test_a_second_method_reuses_the_shape_stage(tmp_path, mesh):
         assert np.array_equal(second.pre.to_arrays()[name], fresh.to_arrays()[name]), name
 
 
-def test_heat_and_mvc_share_their_voxel_domain_and_fmm_keeps_its_own(tmp_path, mesh):
-    # Heat and MVC work on the same coarser grid: the second of them loads the domain (and the
-    # vertices' inset points) the first cached, and gets what a computation from scratch gets.
+def test_the_grid_methods_share_their_voxel_domain(tmp_path, mesh, monkeypatch):
+    # A method computes on the shape's grid, or on a coarser one within its voxel budget (Heat,
+    # MVC). Methods on the same grid share one cached domain (and the vertices' inset points):
+    # the later ones load what the first cached, and get what a computation from scratch gets.
+    from irbf_core.distances import HeatDistance, MVCDistance
+
     V, F = mesh
     params = {m: IRBFParams(**{**PARAMS.to_dict(), "distance": m}) for m in ("mvc", "heat", "fmm")}
-    keys = {m: domain_key(V, F, p) for m, p in params.items()}
-    assert keys["mvc"] == keys["heat"] != keys["fmm"]
     first = Deformer(V, F, params["mvc"], cache=tmp_path)
+    grid = first.pre.grid
+    inside = int(grid.inside.sum())
+    assert inside <= MVCDistance.DOMAIN_VOXELS == HeatDistance.DOMAIN_VOXELS
+    keys = {m: domain_key(V, F, p, grid) for m, p in params.items()}
+    assert keys["mvc"] == keys["heat"] == keys["fmm"]  # all three on the shape's own grid
     assert "domain" in first.timings
     assert load_entry(keys["heat"], tmp_path) is not None
     second = Deformer(V, F, params["heat"], cache=tmp_path)
@@ -186,11 +192,22 @@ def test_heat_and_mvc_share_their_voxel_domain_and_fmm_keeps_its_own(tmp_path, m
     fresh = precompute(V, F, params["heat"])
     for name in ("D_vertices", "D_plus", "D_minus"):
         assert np.array_equal(second.pre.to_arrays()[name], fresh.to_arrays()[name]), name
-    assert "domain" in Deformer(V, F, params["fmm"], cache=tmp_path).timings
+    third = Deformer(V, F, params["fmm"], cache=tmp_path)
+    assert "domain_cache_load" in third.timings and "domain" not in third.timings
+    assert np.array_equal(third.pre.D_vertices, precompute(V, F, params["fmm"]).D_vertices)
+    # A grid beyond Heat's and MVC's budget: they share a coarser one, FMM keeps the shape's.
+    for cls in (HeatDistance, MVCDistance):
+        monkeypatch.setattr(cls, "DOMAIN_VOXELS", inside // 2)
+    coarse = {m: domain_key(V, F, p, grid) for m, p in params.items()}
+    assert coarse["mvc"] == coarse["heat"] != coarse["fmm"] == keys["fmm"]
+    coarser = Deformer(V, F, IRBFParams(**{**params["heat"].to_dict(), "n_centers": 39}),
+                       cache=tmp_path)
+    assert "domain" in coarser.timings and "domain_cache_load" not in coarser.timings
+    monkeypatch.undo()
     # Other centres keep the domain; a damaged domain entry is computed again, to the same
     # result.
     more = IRBFParams(**{**params["heat"].to_dict(), "n_centers": 41})
-    assert domain_key(V, F, more) == keys["heat"]
+    assert domain_key(V, F, more, grid) == keys["heat"]
     path = tmp_path / f"{keys['heat']}.npz"
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
     third = Deformer(V, F, more, cache=tmp_path)

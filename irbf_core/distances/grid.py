@@ -712,11 +712,21 @@ class DetourDistance:
     DOMAIN_VOXELS = None
 
     @classmethod
+    def domain_budget(cls, grid):
+        """The inside-voxel budget of the coarser grid the method computes on for a shape whose
+        own interior grid is ``grid``; None when it computes on ``grid`` itself (no budget, or
+        ``grid`` within it). Methods with the same answer compute on the same domain."""
+        if cls.DOMAIN_VOXELS is None or int(grid.inside.sum()) <= cls.DOMAIN_VOXELS:
+            return None
+        return cls.DOMAIN_VOXELS
+
+    @classmethod
     def make_domain(cls, grid, V, F):
         """The :class:`VoxelDomain` the method computes on: of ``grid``, or of a coarser grid
-        of the same shape (:data:`DOMAIN_VOXELS`, :func:`grid_with_at_most`)."""
-        if cls.DOMAIN_VOXELS is not None:
-            grid = grid_with_at_most(grid, V, F, cls.DOMAIN_VOXELS)
+        of the same shape (:meth:`domain_budget`, :func:`grid_with_at_most`)."""
+        budget = cls.domain_budget(grid)
+        if budget is not None:
+            grid = grid_with_at_most(grid, V, F, budget)
         return make_domain(grid, V, F)
 
     def _set_detour(self, domain, values_usable, sources, sigma=1.0):
