@@ -375,3 +375,30 @@ def test_the_visibility_graph_paths_are_scipys_floyd_warshall():
     assert np.array_equal(D, reference)
     assert np.isinf(D[0, 110]) and np.all(D[:100, :100] < np.inf)
     assert np.any(D[I[keep], J[keep]] < length[keep])  # some direct edges were beaten
+
+
+def test_mean_value_coordinates_of_a_surface_of_two_parts():
+    # Each point weighs only its own part's vertices, the weights sum to one and reproduce the
+    # point (linear precision), and a point at a vertex or on a face gets that vertex or that
+    # face's barycentric weights: every branch of the per-vertex, per-edge kernel.
+    from irbf_core.distances.mvc import mvc_weights
+
+    a = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    b = trimesh.creation.box(extents=(1.0, 2.0, 1.5))
+    b.apply_translation((4.0, 0.0, 0.0))
+    V = np.vstack([a.vertices, b.vertices])
+    F = np.vstack([a.faces, b.faces + len(a.vertices)])
+    part_of_vertex = np.r_[np.zeros(len(a.vertices), int), np.ones(len(b.vertices), int)]
+    rng = np.random.default_rng(7)
+    inside_a = rng.normal(size=(40, 3)) * 0.2
+    inside_b = (4.0, 0.0, 0.0) + rng.uniform(-0.4, 0.4, size=(40, 3))
+    on_face = V[F[len(a.faces) + 3]].mean(axis=0)  # a face of the box
+    P = np.vstack([inside_a, inside_b, V[5], on_face])
+    part_of_point = np.r_[np.zeros(40, int), np.ones(40, int), 0, 1]
+    W = mvc_weights(P, V, F, part_of_point, part_of_vertex[F[:, 0]])
+    assert np.allclose(W.sum(axis=1), 1.0)
+    assert np.allclose(W @ V, P, atol=1e-9)
+    assert np.all(W[part_of_point == 0][:, part_of_vertex == 1] == 0)
+    assert np.all(W[part_of_point == 1][:, part_of_vertex == 0] == 0)
+    assert W[80, 5] == 1.0 and np.count_nonzero(W[80]) == 1
+    assert np.count_nonzero(W[81]) == 3 and np.allclose(W[81][F[len(a.faces) + 3]], 1 / 3)

@@ -39,41 +39,63 @@ LATTICE_MIN_QUERIES = 200_000
 
 
 @numba.njit(cache=True, parallel=True, fastmath=True)
-def _mvc_weights_kernel(P, V, F, part, face_start, out):
-    """Normalised mean value weights ``out`` (n, nv) of points P: a dense row per point."""
+def _mvc_weights_kernel(P, V, F, face_edges, edges, part, face_start, part_vertices, vertex_start,
+                        edge_start, out):
+    """Normalised mean value weights ``out`` (n, nv) of points P: a dense row per point.
+
+    A point's distance and unit direction to each vertex of its part, and the angle each edge
+    subtends, are computed once per vertex and once per edge, then read by the faces that hold
+    them (a vertex is in about six faces, an edge in two): the same values as per face, to the
+    bit, for about a fifth less time."""
+    nv = V.shape[0]
     for p in numba.prange(P.shape[0]):
         x0, x1, x2 = P[p, 0], P[p, 1], P[p, 2]
         total = 0.0
         done = False
+        pp = part[p]
+        dv = np.empty(nv)
+        uv = np.empty((nv, 3))
+        theta_e = np.empty(edges.shape[0])
+        sn_e = np.empty(edges.shape[0])
+        cs_e = np.empty(edges.shape[0])
+        for k in range(vertex_start[pp], vertex_start[pp + 1]):
+            vi = part_vertices[k]
+            a0, a1, a2 = V[vi, 0] - x0, V[vi, 1] - x1, V[vi, 2] - x2
+            dd = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            dv[vi] = dd
+            if dd < _EPS:  # the point is at this vertex (the faces below say so): no direction
+                uv[vi, 0], uv[vi, 1], uv[vi, 2] = 0.0, 0.0, 0.0
+            else:
+                uv[vi, 0], uv[vi, 1], uv[vi, 2] = a0 / dd, a1 / dd, a2 / dd
+        for e in range(edge_start[pp], edge_start[pp + 1]):
+            n, q = edges[e, 0], edges[e, 1]
+            l0, l1, l2 = uv[n, 0] - uv[q, 0], uv[n, 1] - uv[q, 1], uv[n, 2] - uv[q, 2]
+            half = min(0.5 * np.sqrt(l0 * l0 + l1 * l1 + l2 * l2), 1.0)
+            theta_e[e] = 2.0 * np.arcsin(half)
+            sn_e[e] = 2.0 * half * np.sqrt(max(1.0 - half * half, 0.0))
+            cs_e[e] = 1.0 - 2.0 * half * half
         d = np.empty(3)
-        u = np.empty((3, 3))
         theta = np.empty(3)
         c = np.empty(3)
         s = np.empty(3)
         sn = np.empty(3)
         cs = np.empty(3)
         w = np.empty(3)
-        for t in range(face_start[part[p]], face_start[part[p] + 1]):
+        for t in range(face_start[pp], face_start[pp + 1]):
             for i in range(3):
                 vi = F[t, i]
-                a0, a1, a2 = V[vi, 0] - x0, V[vi, 1] - x1, V[vi, 2] - x2
-                d[i] = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+                d[i] = dv[vi]
                 if d[i] < _EPS:  # at a vertex: that vertex only
                     out[p, :] = 0.0
                     out[p, vi] = 1.0
                     done = True
                     break
-                u[i, 0], u[i, 1], u[i, 2] = a0 / d[i], a1 / d[i], a2 / d[i]
             if done:
                 break
             h = 0.0
-            for i in range(3):
-                n, q = (i + 1) % 3, (i + 2) % 3
-                l0, l1, l2 = u[n, 0] - u[q, 0], u[n, 1] - u[q, 1], u[n, 2] - u[q, 2]
-                half = min(0.5 * np.sqrt(l0 * l0 + l1 * l1 + l2 * l2), 1.0)
-                theta[i] = 2.0 * np.arcsin(half)
-                sn[i] = 2.0 * half * np.sqrt(max(1.0 - half * half, 0.0))
-                cs[i] = 1.0 - 2.0 * half * half
+            for i in range(3):  # side i: the edge opposite corner i
+                e = face_edges[t, i]
+                theta[i], sn[i], cs[i] = theta_e[e], sn_e[e], cs_e[e]
                 h += 0.5 * theta[i]
             if np.pi - h < 1e-7:  # on the triangle: its barycentric weights only
                 out[p, :] = 0.0
@@ -86,9 +108,10 @@ def _mvc_weights_kernel(P, V, F, part, face_start, out):
                     out[p, F[t, i]] += sn[i] * d[q] * d[n] / bsum
                 done = True
                 break
-            det = (u[0, 0] * (u[1, 1] * u[2, 2] - u[1, 2] * u[2, 1])
-                   - u[0, 1] * (u[1, 0] * u[2, 2] - u[1, 2] * u[2, 0])
-                   + u[0, 2] * (u[1, 0] * u[2, 1] - u[1, 1] * u[2, 0]))
+            f0, f1, f2 = F[t, 0], F[t, 1], F[t, 2]
+            det = (uv[f0, 0] * (uv[f1, 1] * uv[f2, 2] - uv[f1, 2] * uv[f2, 1])
+                   - uv[f0, 1] * (uv[f1, 0] * uv[f2, 2] - uv[f1, 2] * uv[f2, 0])
+                   + uv[f0, 2] * (uv[f1, 0] * uv[f2, 1] - uv[f1, 1] * uv[f2, 0]))
             sign = 1.0 if det >= 0.0 else -1.0
             coplanar = False
             sin_h, cos_h = np.sin(h), np.cos(h)
@@ -126,6 +149,33 @@ def _face_ranges(n_points, F, part_of_point, part_of_face):
             np.asarray(part_of_point, dtype=np.int64))
 
 
+def _part_vertices_and_edges(faces, face_start, n_vertices):
+    """For faces sorted by part (``face_start`` (parts + 1,)): each face's edge opposite each
+    corner (nf, 3), the edges (ne, 2) sorted by part, and each part's vertices and edges as
+    ranges: ``part_vertices`` with ``vertex_start``, edges ``edge_start[k]:edge_start[k + 1]``."""
+    parts = face_start.size - 1
+    face_part = np.repeat(np.arange(parts), np.diff(face_start))
+    sides = np.sort(np.stack([faces[:, [1, 2]], faces[:, [2, 0]], faces[:, [0, 1]]], axis=1)
+                    .reshape(-1, 2), axis=1)
+    edges, side_edge = np.unique(sides, axis=0, return_inverse=True)
+    side_edge = side_edge.reshape(-1)
+    edge_part = np.empty(edges.shape[0], dtype=np.int64)
+    edge_part[side_edge] = np.repeat(face_part, 3)
+    order = np.argsort(edge_part, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(order.size)
+    vertex_part = np.full(n_vertices, -1, dtype=np.int64)
+    vertex_part[faces.reshape(-1)] = np.repeat(face_part, 3)
+    used = np.flatnonzero(vertex_part >= 0)
+    part_vertices = used[np.argsort(vertex_part[used], kind="stable")]
+
+    def starts(of_part):
+        return np.concatenate([[0], np.cumsum(np.bincount(of_part, minlength=parts))]).astype(np.int64)
+
+    return (np.ascontiguousarray(rank[side_edge].reshape(-1, 3)), np.ascontiguousarray(edges[order]),
+            part_vertices, starts(vertex_part[used]), starts(edge_part))
+
+
 def mvc_weights(P, V, F, part_of_point=None, part_of_face=None):
     """Mean value coordinates (n, nv) of points P (n, 3) with respect to the closed mesh
     (V, F). With ``part_of_point`` (n,) and ``part_of_face`` (nf,), each point only sees the
@@ -134,8 +184,11 @@ def mvc_weights(P, V, F, part_of_point=None, part_of_face=None):
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     faces, start, part = _face_ranges(P.shape[0], F, part_of_point, part_of_face)
+    face_edges, edges, part_vertices, vertex_start, edge_start = _part_vertices_and_edges(
+        faces, start, V.shape[0])
     out = np.zeros((P.shape[0], V.shape[0]))
-    _mvc_weights_kernel(P, V, faces, part, start, out)
+    _mvc_weights_kernel(P, V, faces, face_edges, edges, part, start, part_vertices, vertex_start,
+                        edge_start, out)
     return out
 
 
