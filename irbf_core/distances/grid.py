@@ -240,15 +240,8 @@ class VoxelDomain:
                 edge[valid] = ~self.usable[tuple(ijk[valid].T)]
                 rows = np.flatnonzero(edge.any(axis=1))
                 if rows.size:
-                    sub = idx[rows]
-                    lo = np.full((rows.size, fields.shape[0]), np.inf)
-                    hi = np.full((rows.size, fields.shape[0]), -np.inf)
-                    for c in range(8):
-                        ok = sub[:, c] >= 0
-                        values = fields_T[sub[ok, c]]
-                        lo[ok] = np.minimum(lo[ok], values)
-                        hi[ok] = np.maximum(hi[ok], values)
-                    spread = np.max(np.where(np.isfinite(hi - lo), hi - lo, 0.0), axis=1)
+                    spread = np.empty(rows.size)
+                    _corner_spread(fields_T, np.ascontiguousarray(idx[rows]), spread)
                     rows = rows[spread > jump]
                 blind = np.zeros(0, dtype=np.int64)
                 if rows.size:
@@ -945,6 +938,27 @@ def _visible(usable, origin, spacing, entry, P, step, out):
                         ok = False
                         break
             out[j, i] = ok
+
+
+@numba.njit(cache=True, parallel=True)
+def _corner_spread(fields_T, idx, out):
+    """``out[p]``: the largest difference, over the fields, between the values at the corners
+    ``idx[p]`` with ``idx >= 0`` (0 for fewer than two such corners)."""
+    k = fields_T.shape[1]
+    for p in numba.prange(idx.shape[0]):
+        largest = 0.0
+        for j in range(k):
+            lo, hi = np.inf, -np.inf
+            for c in range(idx.shape[1]):
+                i = idx[p, c]
+                if i >= 0:
+                    v = fields_T[i, j]
+                    lo = min(lo, v)
+                    hi = max(hi, v)
+            d = hi - lo
+            if d > largest and d < np.inf:  # as np.isfinite: no corner gives -inf
+                largest = d
+        out[p] = largest
 
 
 @numba.njit(cache=True, parallel=True)
