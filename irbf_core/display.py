@@ -91,9 +91,8 @@ def quantized_positions(rows, X):
 
 #: Code rows summed per pass over the vertices: each pass reads and writes the (3, n) output
 #: once for this many rows instead of once per row, which is what bounds a one-row-at-a-time
-#: loop (armadillo, 135 rows, one thread: 4.2 -> 2.0 ms; docs/changelog.md, 2026-12-18). Both
-#: kernels below spell the eight rows out, so the compiler unrolls them and vectorises along
-#: the vertices.
+#: loop (armadillo, 135 rows, one thread: 4.2 -> 2.0 ms; docs/changelog.md, 2026-12-18). A
+#: constant, so the compiler unrolls the rows and vectorises along the vertices.
 ROWS_PER_PASS = 8
 
 
@@ -137,33 +136,41 @@ def _accumulate_rest(codes, coefficients, out, first, s, e):
             o2[v] += c2 * q
 
 
+@numba.njit(cache=True)
+def accumulate_rows_range(rows, coefficients, out, s, e):
+    """``out[:, s:e] (3, e - s) += coefficients^T rows[:, s:e]`` for rows (r, n) of any real
+    type (16-bit codes, float32 rows) and float32 coefficients (r, 3): the same sums, in the
+    same order per column, as :func:`_accumulate`. The kernel of the parallel passes, each
+    thread a range of columns: there the rows are named one by one, because inside numba's
+    parallel loops a loop over them is not unrolled and the columns' loop runs unvectorised,
+    6x slower (alone, the named rows run 1.5x slower than :func:`_accumulate`'s loop)."""
+    r = rows.shape[0]
+    last = r - r % ROWS_PER_PASS
+    o0, o1, o2 = out[0, s:e], out[1, s:e], out[2, s:e]
+    for k in range(0, last, ROWS_PER_PASS):
+        r0, r1, r2, r3 = rows[k, s:e], rows[k + 1, s:e], rows[k + 2, s:e], rows[k + 3, s:e]
+        r4, r5, r6, r7 = rows[k + 4, s:e], rows[k + 5, s:e], rows[k + 6, s:e], rows[k + 7, s:e]
+        c = coefficients[k:k + ROWS_PER_PASS]
+        for v in range(e - s):
+            q0, q1, q2, q3 = (np.float32(r0[v]), np.float32(r1[v]), np.float32(r2[v]),
+                              np.float32(r3[v]))
+            q4, q5, q6, q7 = (np.float32(r4[v]), np.float32(r5[v]), np.float32(r6[v]),
+                              np.float32(r7[v]))
+            o0[v] += (c[0, 0] * q0 + c[1, 0] * q1 + c[2, 0] * q2 + c[3, 0] * q3
+                      + c[4, 0] * q4 + c[5, 0] * q5 + c[6, 0] * q6 + c[7, 0] * q7)
+            o1[v] += (c[0, 1] * q0 + c[1, 1] * q1 + c[2, 1] * q2 + c[3, 1] * q3
+                      + c[4, 1] * q4 + c[5, 1] * q5 + c[6, 1] * q6 + c[7, 1] * q7)
+            o2[v] += (c[0, 2] * q0 + c[1, 2] * q1 + c[2, 2] * q2 + c[3, 2] * q3
+                      + c[4, 2] * q4 + c[5, 2] * q5 + c[6, 2] * q6 + c[7, 2] * q7)
+    _accumulate_rest(rows, coefficients, out, last, s, e)
+
+
 @numba.njit(cache=True, parallel=True)
 def _accumulate_shares(codes, coefficients, out, parts):
     """:func:`_accumulate` with the vertices cut into ``parts`` contiguous shares, one per
-    thread. Every vertex adds its rows in the same order, so the result is the same to the bit.
-
-    The eight rows are named one by one: inside numba's parallel loop, the loop over them of
-    :func:`_accumulate` is not unrolled and the vertices' loop runs unvectorised, 6x slower;
-    alone, the named rows run 1.5x slower than that loop."""
-    r, n = codes.shape
+    thread (:func:`accumulate_rows_range`). Every vertex adds its rows in the same order, so
+    the result is the same to the bit."""
+    n = codes.shape[1]
     size = (n + parts - 1) // parts
-    last = r - r % ROWS_PER_PASS
     for p in numba.prange(parts):
-        s, e = p * size, min(n, (p + 1) * size)
-        o0, o1, o2 = out[0, s:e], out[1, s:e], out[2, s:e]
-        for k in range(0, last, ROWS_PER_PASS):
-            r0, r1, r2, r3 = codes[k, s:e], codes[k + 1, s:e], codes[k + 2, s:e], codes[k + 3, s:e]
-            r4, r5, r6, r7 = codes[k + 4, s:e], codes[k + 5, s:e], codes[k + 6, s:e], codes[k + 7, s:e]
-            c = coefficients[k:k + ROWS_PER_PASS]
-            for v in range(e - s):
-                q0, q1, q2, q3 = (np.float32(r0[v]), np.float32(r1[v]), np.float32(r2[v]),
-                                  np.float32(r3[v]))
-                q4, q5, q6, q7 = (np.float32(r4[v]), np.float32(r5[v]), np.float32(r6[v]),
-                                  np.float32(r7[v]))
-                o0[v] += (c[0, 0] * q0 + c[1, 0] * q1 + c[2, 0] * q2 + c[3, 0] * q3
-                          + c[4, 0] * q4 + c[5, 0] * q5 + c[6, 0] * q6 + c[7, 0] * q7)
-                o1[v] += (c[0, 1] * q0 + c[1, 1] * q1 + c[2, 1] * q2 + c[3, 1] * q3
-                          + c[4, 1] * q4 + c[5, 1] * q5 + c[6, 1] * q6 + c[7, 1] * q7)
-                o2[v] += (c[0, 2] * q0 + c[1, 2] * q1 + c[2, 2] * q2 + c[3, 2] * q3
-                          + c[4, 2] * q4 + c[5, 2] * q5 + c[6, 2] * q6 + c[7, 2] * q7)
-        _accumulate_rest(codes, coefficients, out, last, s, e)
+        accumulate_rows_range(codes, coefficients, out, p * size, min(n, (p + 1) * size))

@@ -24,6 +24,7 @@ import numba
 import numpy as np
 import scipy.spatial
 
+from .display import accumulate_rows_range
 from .topology import connected_parts
 
 #: Nearest proxies examined per vertex for one on the same side of the surface.
@@ -170,46 +171,23 @@ def proxy_rows(rows_at, Q, rows=None, step=JACOBIAN_STEP):
     return np.concatenate([R, (plus - minus) / (2.0 * step)])
 
 
-@numba.njit(cache=True, fastmath=True, parallel=True)
+@numba.njit(cache=True, parallel=True)
 def _proxy_values(a, rows_T, out):
-    """``out`` (3, q) = ``(rows_T.T @ a).T`` for ``rows_T`` (r, q) float32, ``a`` (r, 3).
+    """``out`` (3, q) = ``(rows_T.T @ a).T`` for ``rows_T`` (r, q) float32, ``a`` (r, 3)
+    float32.
 
     Blocks of columns on every core; within a block every loop runs along contiguous memory,
-    so it vectorises (a (q, 3) output, strided by 3, measured 6x slower). Eight rows are
-    summed per pass over a block, so the block's output is read and written once for eight
-    rows instead of once per row: on a million vertices (103,788 columns, 135 rows) 18.7 ->
-    3.9 ms on two cores, 41 -> 6.9 ms on one (docs/changelog.md, 2026-12-18). The rows are
-    named one by one because a loop over them is not unrolled inside a parallel loop.
+    so it vectorises (a (q, 3) output, strided by 3, measured 6x slower), and eight rows are
+    summed per pass over the block (:func:`~irbf_core.display.accumulate_rows_range`): on a
+    million vertices (103,788 columns, 135 rows) 18.7 -> 3.9-4.2 ms on two cores, 41 -> 6.6-6.7
+    ms on one, against a pass per row (docs/changelog.md, 2026-12-18).
     """
-    r, q = rows_T.shape
+    q = rows_T.shape[1]
     block = 4096
-    last = r - r % 8
     for b in numba.prange((q + block - 1) // block):
         s, e = b * block, min(q, (b + 1) * block)
-        o0, o1, o2 = out[0, s:e], out[1, s:e], out[2, s:e]
-        o0[:] = 0.0
-        o1[:] = 0.0
-        o2[:] = 0.0
-        for k in range(0, last, 8):
-            r0, r1, r2, r3 = rows_T[k, s:e], rows_T[k + 1, s:e], rows_T[k + 2, s:e], rows_T[k + 3, s:e]
-            r4, r5, r6, r7 = rows_T[k + 4, s:e], rows_T[k + 5, s:e], rows_T[k + 6, s:e], rows_T[k + 7, s:e]
-            c = a[k:k + 8]
-            for i in range(e - s):
-                v0, v1, v2, v3 = r0[i], r1[i], r2[i], r3[i]
-                v4, v5, v6, v7 = r4[i], r5[i], r6[i], r7[i]
-                o0[i] += (c[0, 0] * v0 + c[1, 0] * v1 + c[2, 0] * v2 + c[3, 0] * v3
-                          + c[4, 0] * v4 + c[5, 0] * v5 + c[6, 0] * v6 + c[7, 0] * v7)
-                o1[i] += (c[0, 1] * v0 + c[1, 1] * v1 + c[2, 1] * v2 + c[3, 1] * v3
-                          + c[4, 1] * v4 + c[5, 1] * v5 + c[6, 1] * v6 + c[7, 1] * v7)
-                o2[i] += (c[0, 2] * v0 + c[1, 2] * v1 + c[2, 2] * v2 + c[3, 2] * v3
-                          + c[4, 2] * v4 + c[5, 2] * v5 + c[6, 2] * v6 + c[7, 2] * v7)
-        for k in range(last, r):
-            a0, a1, a2 = a[k, 0], a[k, 1], a[k, 2]
-            row = rows_T[k, s:e]
-            for i in range(e - s):
-                o0[i] += row[i] * a0
-                o1[i] += row[i] * a1
-                o2[i] += row[i] * a2
+        out[:, s:e] = 0.0
+        accumulate_rows_range(rows_T, a, out, s, e)
 
 
 @numba.njit(cache=True, fastmath=True, parallel=True)
