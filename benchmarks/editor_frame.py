@@ -11,9 +11,10 @@ a handle the highest 3%, moved 0.4% of the diagonal per frame. Every 20th frame 
 changes (a vertex more in the handle): that frame also refactors. Reported: the median and the
 worst frame, the display's median share of a frame, the first frame after a new handle set
 (median and worst), the very first frame after opening, and one iteration of libigl's ARAP
-(``igl.arap_solve`` with ``max_iter = 1``) on the same mesh and constraints. ``--busy N`` runs N busy neighbour processes for the whole
-measurement: a Python loop (one core each), or numpy matrix products (``blas``: BLAS threads);
-``--busy-niceness 10`` runs them at the priority of the editor's warming processes.
+(``igl.arap_solve`` with ``max_iter = 1``) on the same mesh and constraints. ``--busy N`` runs
+N busy neighbour processes for the whole measurement: a Python loop (one core each), or numpy
+matrix products (``blas``: BLAS threads); ``--busy-niceness 10`` runs them at the priority of
+the editor's warming processes.
 """
 from __future__ import annotations
 
@@ -114,15 +115,18 @@ def main():
         for p in others:
             p.kill()
     frames, refactor = 1e3 * np.array(frames), 1e3 * np.array(refactor)
+    if refactor.size == 0:  # fewer than 21 frames: no new handle set
+        refactor = np.array([np.nan])
     print(f"{args.mesh} ({V.shape[0]} vertices), {args.distance}, {len(d.spheres)} spheres, "
           f"{args.iterations} iterations per frame, {args.busy} busy {args.busy_kind} neighbour(s) "
           f"at niceness {args.busy_niceness}, "
           f"{os.cpu_count()} cores")
-    print(f"{'median frame':>14s} {'of it display':>14s} {'worst frame':>12s} {'new set median':>15s} "
-          f"{'new set worst':>14s} {'first frame':>12s} {'ARAP it':>8s} {'median / ARAP':>14s}")
-    print(f"{np.median(frames):11.2f} ms {1e3 * np.median(displays):11.2f} ms {frames.max():9.2f} ms "
-          f"{np.median(refactor):12.2f} ms {refactor.max():11.2f} ms {1e3 * first_open:9.2f} ms "
-          f"{1e3 * arap:5.1f} ms {np.median(frames) / (1e3 * arap):14.3f}")
+    print(f"{'median frame':>14s} {'of it display':>14s} {'worst frame':>12s} "
+          f"{'new set median':>15s} {'new set worst':>14s} {'first frame':>12s} {'ARAP it':>8s} "
+          f"{'median / ARAP':>14s}")
+    print(f"{np.median(frames):11.2f} ms {1e3 * np.median(displays):11.2f} ms "
+          f"{frames.max():9.2f} ms {np.median(refactor):12.2f} ms {refactor.max():11.2f} ms "
+          f"{1e3 * first_open:9.2f} ms {1e3 * arap:5.1f} ms {np.median(frames) / (1e3 * arap):14.3f}")
 
 
 if __name__ == "__main__":
