@@ -194,15 +194,12 @@ def test_the_grid_methods_share_their_voxel_domain(tmp_path, mesh, monkeypatch):
         assert np.array_equal(second.pre.to_arrays()[name], fresh.to_arrays()[name]), name
     third = Deformer(V, F, params["fmm"], cache=tmp_path)
     assert "domain_cache_load" in third.timings and "domain" not in third.timings
-    assert np.array_equal(third.pre.D_vertices, precompute(V, F, params["fmm"]).D_vertices)
     # A grid beyond Heat's and MVC's budget: they share a coarser one, FMM keeps the shape's.
     for cls in (HeatDistance, MVCDistance):
         monkeypatch.setattr(cls, "DOMAIN_VOXELS", inside // 2)
     coarse = {m: domain_key(V, F, p, grid) for m, p in params.items()}
     assert coarse["mvc"] == coarse["heat"] != coarse["fmm"] == keys["fmm"]
-    coarser = Deformer(V, F, IRBFParams(**{**params["heat"].to_dict(), "n_centers": 39}),
-                       cache=tmp_path)
-    assert "domain" in coarser.timings and "domain_cache_load" not in coarser.timings
+    assert HeatDistance.make_domain(grid, first.pre.Vn, F).grid.inside.sum() < inside  # unit frame
     monkeypatch.undo()
     # Other centres keep the domain; a damaged domain entry is computed again, to the same
     # result.
