@@ -6,9 +6,9 @@ import trimesh
 from irbf_core import Deformer, Handle, IRBFParams
 from irbf_core.distances import DISTANCE_METHODS, make_interior_distance
 from irbf_core.distances.fmm import fmm_grid_distances
-from irbf_core.distances.grid import (SURFACE_INSET, UNREACHABLE, grid_with_at_most, make_domain,
-                                      segments_clear, source_voxels, surface_inset,
-                                      visible_voxels)
+from irbf_core.distances.grid import (SURFACE_INSET, UNREACHABLE, _straight_distances,
+                                      grid_with_at_most, make_domain, segments_clear,
+                                      source_voxels, surface_inset, visible_voxels)
 from irbf_core.distances.heat import heat_grid_distances
 from irbf_core.frame import UnitFrame
 from irbf_core.sampling import sample_centers
@@ -57,6 +57,16 @@ def test_straight_paths_inside_are_exactly_euclidean(convex, method):
     E = np.linalg.norm(P[:, None] - C[None], axis=2)
     assert np.mean(np.abs(D - E) < 1e-9) >= 0.9
     assert np.mean(np.abs(D - E)[E > 0.05] / E[E > 0.05]) <= 0.002
+
+
+def test_the_straight_distances_of_the_detour_form_are_numpys_norm_to_the_bit():
+    # The detour form subtracts them from the grid's distances; any other rounding would move
+    # a vertex row off the ones the benchmarks measured.
+    rng = np.random.default_rng(7)
+    C, P = rng.normal(size=(5, 3)), rng.normal(size=(1000, 3)) * 10.0
+    out = np.empty((5, 1000))
+    _straight_distances(C, P, out)
+    assert np.array_equal(out, np.linalg.norm(P[None, :, :] - C[:, None, :], axis=2))
 
 
 GRID_SOLVERS = {"fmm": fmm_grid_distances, "heat": heat_grid_distances}

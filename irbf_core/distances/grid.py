@@ -734,7 +734,9 @@ class DetourDistance:
         fork's free prong follow by 10% instead of 2% (docs/distances.md).
         """
         P = domain.usable_centers()
-        E = np.linalg.norm(P[None, :, :] - self.centers[:, None, :], axis=2)
+        E = np.empty((self.centers.shape[0], P.shape[0]))
+        _straight_distances(np.ascontiguousarray(self.centers, dtype=np.float64),
+                            np.ascontiguousarray(P, dtype=np.float64), E)
         excess = np.asarray(values_usable, dtype=np.float64) - E
         seen = visible_voxels(domain, self.centers, sources)
         bias = np.array([np.median(x[s]) if s.any() else 0.0 for x, s in zip(excess, seen)])
@@ -916,6 +918,16 @@ def visible_voxels(domain: VoxelDomain, centers, sources, step=0.5):
     _visible(domain.usable.astype(np.uint8), np.asarray(domain.grid.origin, dtype=np.float64),
              float(domain.grid.spacing), P[entry], P, float(step), out)
     return out
+
+
+@numba.njit(cache=True, parallel=True)
+def _straight_distances(C, P, out):
+    """``out[j, i] = |P[i] - C[j]|``, summed as ``np.linalg.norm`` sums (the same values)
+    without its (m, n, 3) temporary: 0.6-0.9 s of a round mesh's FMM before."""
+    for j in numba.prange(C.shape[0]):
+        for i in range(P.shape[0]):
+            x, y, z = P[i, 0] - C[j, 0], P[i, 1] - C[j, 1], P[i, 2] - C[j, 2]
+            out[j, i] = np.sqrt(x * x + y * y + z * z)
 
 
 @numba.njit(cache=True, parallel=True)
