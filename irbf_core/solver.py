@@ -482,10 +482,35 @@ class _RunningProduct:
     def __call__(self, x):
         if self.x is None:
             self.value = self.M @ x
-        else:
+        elif self.M32.dtype == np.float32:
+            value = np.empty_like(self.value)
+            _add_step_product(self.M32, np.ascontiguousarray((x - self.x).T, dtype=np.float32),
+                              self.value, value)
+            self.value = value
+        else:  # steps in another precision (the tests' float64 reference)
             self.value = self.value + self.M32 @ (x - self.x).astype(self.M32.dtype, copy=False)
         self.x = x
         return self.value
+
+
+@numba.njit(cache=True, fastmath=True)
+def _add_step_product(M, step_T, value, out):
+    """``out = value + M @ step_T.T`` for ``M`` (n, k) float32, ``step_T`` (3, k) float32 and
+    ``value`` (n, 3) float64: each row of M against the three contiguous columns of the step
+    at once, which vectorises along k. OpenBLAS's product with a (k, 3) right side took 2.9x as
+    long here (2,319 x 139, one thread: 116 against 41 us; docs/changelog.md, 2026-12-25)."""
+    for i in range(M.shape[0]):
+        a = numba.float32(0.0)
+        b = numba.float32(0.0)
+        c = numba.float32(0.0)
+        for j in range(M.shape[1]):
+            m = M[i, j]
+            a += m * step_T[0, j]
+            b += m * step_T[1, j]
+            c += m * step_T[2, j]
+        out[i, 0] = value[i, 0] + a
+        out[i, 1] = value[i, 1] + b
+        out[i, 2] = value[i, 2] + c
 
 
 #: Solves in a row that may start from the last one's products (:class:`SolveCarry`) before

@@ -327,3 +327,18 @@ def test_a_drag_from_the_last_solve_carries_its_products(capsule_deformer, capsu
     d.set_params(lam=2 * d.params.lam)
     d.solve(1)
     assert d._carry.solves == 0  # a new rigidity system
+
+
+def test_the_step_product_is_the_float32_product_added_to_the_value():
+    from irbf_core.solver import _add_step_product
+
+    rng = np.random.default_rng(3)
+    M = rng.normal(size=(57, 139)).astype(np.float32)
+    step = rng.normal(size=(139, 3)).astype(np.float32)
+    value = rng.normal(size=(57, 3))
+    out = np.empty_like(value)
+    _add_step_product(M, np.ascontiguousarray(step.T), value, out)
+    exact = value + M.astype(np.float64) @ step.astype(np.float64)
+    # float32 sums of 139 terms: within a few units of float32 rounding of the terms' size
+    bound = 1e-6 * (np.abs(M).astype(np.float64) @ np.abs(step).astype(np.float64))
+    assert np.all(np.abs(out - exact) <= bound)
