@@ -407,16 +407,10 @@ class _SoftTerm:
                 D = Q - data.rest_points
                 self.BtD = data.B.T @ D
                 self.DtD = float(np.sum(D * D))
+            self.BtD_T = np.ascontiguousarray(self.BtD.T)
 
     def rhs(self, K):
         return self.scale * self.BtD if self.active else np.zeros((K, 3))
-
-    def linear_energy(self, Y):
-        """The terms of the energy below second order in Y (the second order is in
-        ``SolverData.Q_energy``)."""
-        if not self.active:
-            return 0.0
-        return self.scale * (self.DtD - 2.0 * float(np.sum(Y * self.BtD)))
 
 
 def _global_step(data, rhs, Q):
@@ -546,8 +540,30 @@ class SolveCarry:
 
 def _other_terms(data, soft, Y):
     """The energy at displacement Y but the spheres': lambda, the rotation-free term and the
-    soft constraints."""
-    return float(np.sum(Y * (data.Q_energy @ Y))) + soft.linear_energy(Y)
+    soft constraints. One compiled pass instead of four numpy calls: it runs once or twice an
+    iteration, and the calls' overhead was 0.36 ms of a 2.8 ms solve on the armadillo."""
+    Y_T = np.ascontiguousarray(Y.T)
+    if not soft.active:
+        return _quadratic_energy(data.Q_energy, Y_T, np.zeros_like(Y_T), 0.0)
+    return _quadratic_energy(data.Q_energy, Y_T, soft.BtD_T, soft.scale) + soft.scale * soft.DtD
+
+
+@numba.njit(cache=True, fastmath=True)
+def _quadratic_energy(Q, Y_T, L_T, scale):
+    """``sum(Y * (Q @ Y)) - 2 scale sum(Y * L)`` for Y and L given transposed, (3, K)."""
+    total = 0.0
+    for k in range(Q.shape[0]):
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        for j in range(Q.shape[1]):
+            q = Q[k, j]
+            a += q * Y_T[0, j]
+            b += q * Y_T[1, j]
+            c += q * Y_T[2, j]
+        total += (Y_T[0, k] * (a - 2.0 * scale * L_T[0, k]) + Y_T[1, k] * (b - 2.0 * scale * L_T[1, k])
+                  + Y_T[2, k] * (c - 2.0 * scale * L_T[2, k]))
+    return total
 
 
 def _local(data, targets, soft, Y, GY, quaternions):

@@ -150,7 +150,7 @@ def test_evaluate_other_points_matches_vertices(capsule_deformer, capsule_mesh):
 
 
 def test_group_moments_give_the_direct_constraint_terms(capsule_deformer, capsule_mesh):
-    from irbf_core.solver import _SoftTerm, group_constraint_terms, group_targets
+    from irbf_core.solver import _other_terms, _SoftTerm, group_constraint_terms, group_targets
 
     V, F = capsule_mesh
     d = fresh(capsule_deformer)
@@ -162,6 +162,13 @@ def test_group_moments_give_the_direct_constraint_terms(capsule_deformer, capsul
     direct = _SoftTerm(data, Q)
     fast = _SoftTerm(data, group_constraint_terms(d._moments, d._transforms_unit))
     assert np.allclose(direct.BtD, fast.BtD) and np.isclose(direct.DtD, fast.DtD)
+    # the energy's terms but the spheres', as the compiled pass sums them
+    Y = np.random.default_rng(2).normal(size=d.X.shape) * 0.01
+    quadratic = float(np.sum(Y * (data.Q_energy @ Y)))
+    expected = quadratic + fast.scale * (fast.DtD - 2.0 * float(np.sum(Y * fast.BtD)))
+    assert np.isclose(_other_terms(data, fast, Y), expected, rtol=1e-12, atol=0)
+    fast.active = False
+    assert np.isclose(_other_terms(data, fast, Y), quadratic, rtol=1e-12, atol=0)
     # and the explicit targets are the handles' transforms of the rest vertices
     assert np.allclose(d.frame.from_unit(Q), np.vstack([h.targets(V) for h in d.handles])[
         np.argsort(np.concatenate([h.vertices for h in d.handles]))])
