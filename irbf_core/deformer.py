@@ -36,9 +36,9 @@ from .progress import Progress
 from .proxy import JACOBIAN_STEP, display_positions, jacobian_points
 from .rigidity import octahedron_weights
 from .rotations import blend_quaternions, identity_quaternions, matrices_to_quaternions
-from .solver import (AndersonHistory, SolveCarry, _add_step_product, energy, group_constraint_terms,
-                     group_moments, group_targets, rigidity_system, solver_precompute,
-                     solver_solve)
+from .solver import (AndersonHistory, SolveCarry, energy, group_constraint_terms, group_moments,
+                     group_targets, rigidity_system, solver_precompute, solver_solve,
+                     warm_solver_kernels)
 from .threads import numba_on_every_core, single_threaded
 
 
@@ -542,7 +542,7 @@ def warm_kernels():
     _merge_rows(np.array([True, False]), rows[:2], np.array([False, True]), rows[2:], rows[:2].copy())
     data = solver_precompute(rng.normal(size=(6, 5)), np.ones((2, 3)), rows, 1.0)
     group_moments(data, [np.array([0, 1]), np.array([2])])  # a new handle set's moments
-    _add_step_product(data.G32, np.zeros((3, 5), np.float32), np.zeros((6, 3)), np.empty((6, 3)))
+    warm_solver_kernels()  # the iterations' products and energy
     points = rng.normal(size=(4, 3)).astype(np.float32)
     proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
     display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),

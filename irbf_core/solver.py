@@ -548,6 +548,14 @@ def _other_terms(data, soft, Y):
     return _quadratic_energy(data.Q_energy, Y_T, soft.BtD_T, soft.scale) + soft.scale * soft.DtD
 
 
+def warm_solver_kernels():
+    """Compile (or load from numba's cache) the iterations' own kernels on tiny inputs of the
+    types a solve passes (:func:`irbf_core.warm_kernels` calls it)."""
+    M = np.zeros((6, 5), np.float32)
+    _add_step_product(M, np.zeros((3, 5), np.float32), np.zeros((6, 3)), np.empty((6, 3)))
+    _quadratic_energy(np.eye(5), np.zeros((3, 5)), np.zeros((3, 5)), 0.0)
+
+
 @numba.njit(cache=True, fastmath=True)
 def _quadratic_energy(Q, Y_T, L_T, scale):
     """``sum(Y * (Q @ Y)) - 2 scale sum(Y * L)`` for Y and L given transposed, (3, K)."""

@@ -167,3 +167,24 @@ def test_an_open_surface_bends_without_crumpling(open_head_bend):
     s = stretch_summary(V, d.vertices(), F)
     assert s["max_edge_stretch"] <= max(4.0, 2.0 * arap), (s, arap)
     assert s["p999_edge_stretch"] <= 2.0, s
+
+
+def test_after_warm_kernels_a_frame_compiles_nothing(default):
+    # The first drag after install must not wait for numba: every kernel a frame runs was
+    # compiled by warm_kernels for the very types the frame passes.
+    import numba
+
+    from irbf_core import display, proxy, rotations, solver, warm_kernels
+
+    warm_kernels()
+    kernels = [k for module in (solver, rotations, display, proxy) for k in vars(module).values()
+               if isinstance(k, numba.core.registry.CPUDispatcher)]
+    before = {k: len(k.signatures) for k in kernels}
+    d = Deformer(V, F, IRBFParams(**BASE))
+    d.set_handles(bend())
+    d.solve(10)
+    d.set_handles(bend()[:1] + [Handle(bend()[1].vertices[1:], bend()[1].transform)])
+    d.solve(10)
+    d.display_vertices()
+    assert {k.py_func.__name__: len(k.signatures) - n for k, n in before.items()
+            if len(k.signatures) != n} == {}
