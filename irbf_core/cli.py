@@ -220,35 +220,38 @@ def cmd_pose(args):
                                 "points": int(a.points.shape[0]),
                                 "outside": int((~rule.inside).sum())})
     timings["attach"] = time.perf_counter() - t
+    if not args.report and args.quiet:
+        return 0  # nobody reads the measures: on millions of vertices they take seconds
     ratios = shape_ratios(obj, V, U, deformer)
-    report = {
-        "mesh": str(args.mesh), "output": str(out), "kind": obj.kind,
-        "vertices": int(V.shape[0]), "faces": int(F.shape[0]),
-        "centers": int(deformer.m), "spheres": int(len(deformer.spheres)),
-        "distance": args.distance, "iterations": int(args.iterations),
-        "constraint_mode": deformer.constraint_mode,
-        "constrained_vertices": int(sum(h.vertices.size for h in handles)),
-        "max_constraint_error": max_constraint_error(V, U, handles),
-        "volume_ratio": ratios["volume_ratio"],
-        "area_ratio": ratios["area_ratio"],
-        "flat": bool(deformer.pre.is_flat),
-        # max_edge_stretch, p999_edge_stretch (None for a cloud: no edges)
-        **(stretch_summary(V, U, F) if F.shape[0] else
-           {"max_edge_stretch": None, "p999_edge_stretch": None}),
-        "boundary_edges": boundary_edge_count(obj.surface[1]),
-        "energy": deformer.energy(),
-        "params": deformer.params.to_dict(),
-        "cache_hit": bool(deformer.cache_hit),
-        "timings_s": timings,
-    }
-    if obj.kind == "cloud":
-        report["normals_estimated"] = bool(obj.normals_estimated)
-        report["support_vertices"] = int(obj.support[0].shape[0])
-    if obj.kind == "volume":
-        report["tetrahedra"] = int(obj.tets.shape[0])
-    if attached_report:
-        report["attached"] = attached_report
+    constraint_error = max_constraint_error(V, U, handles)
     if args.report:
+        report = {
+            "mesh": str(args.mesh), "output": str(out), "kind": obj.kind,
+            "vertices": int(V.shape[0]), "faces": int(F.shape[0]),
+            "centers": int(deformer.m), "spheres": int(len(deformer.spheres)),
+            "distance": args.distance, "iterations": int(args.iterations),
+            "constraint_mode": deformer.constraint_mode,
+            "constrained_vertices": int(sum(h.vertices.size for h in handles)),
+            "max_constraint_error": constraint_error,
+            "volume_ratio": ratios["volume_ratio"],
+            "area_ratio": ratios["area_ratio"],
+            "flat": bool(deformer.pre.is_flat),
+            # max_edge_stretch, p999_edge_stretch (None for a cloud: no edges)
+            **(stretch_summary(V, U, F) if F.shape[0] else
+               {"max_edge_stretch": None, "p999_edge_stretch": None}),
+            "boundary_edges": boundary_edge_count(obj.surface[1]),
+            "energy": deformer.energy(),
+            "params": deformer.params.to_dict(),
+            "cache_hit": bool(deformer.cache_hit),
+            "timings_s": timings,
+        }
+        if obj.kind == "cloud":
+            report["normals_estimated"] = bool(obj.normals_estimated)
+            report["support_vertices"] = int(obj.support[0].shape[0])
+        if obj.kind == "volume":
+            report["tetrahedra"] = int(obj.tets.shape[0])
+        if attached_report:
+            report["attached"] = attached_report
         from .mesh_io import atomic_write
         atomic_write(args.report, json.dumps(report, indent=2).encode())
     if not args.quiet:
@@ -256,7 +259,7 @@ def cmd_pose(args):
                    else f"area ratio {ratios['area_ratio']:.4f}" if ratios["area_ratio"] is not None
                    else "no volume or area to compare")
         sys.stderr.write(f"wrote {out}: {measure}, max constraint "
-                         f"error {100 * report['max_constraint_error']:.3f}% of the diagonal\n")
+                         f"error {100 * constraint_error:.3f}% of the diagonal\n")
     return 0
 
 
