@@ -105,31 +105,52 @@ def nearest_facing_proxy(V, normals, ids, parts=None, chunk=200_000):
 
     Returns ``nearest`` (n,) int32, rows of ``ids``; a proxy is its own nearest.
     """
-    V = np.asarray(V, dtype=np.float64)
-    normals = np.asarray(normals, dtype=np.float64)
+    V = np.ascontiguousarray(V, dtype=np.float64)
+    normals = np.ascontiguousarray(normals, dtype=np.float64)
     ids = np.asarray(ids, dtype=np.int64)
+    labels = np.zeros(0, np.int64) if parts is None else np.ascontiguousarray(parts, dtype=np.int64)
     tree = scipy.spatial.cKDTree(V[ids])
     k = min(CANDIDATES, ids.size)
     nearest = np.empty(V.shape[0], dtype=np.int32)
     for s in range(0, V.shape[0], chunk):
-        P, N = V[s:s + chunk], normals[s:s + chunk]
-        dist, near = tree.query(P, k)
-        dist, near = dist.reshape(-1, k), near.reshape(-1, k)
-        Q, NQ = V[ids[near]], normals[ids[near]]
-        D = Q - P[:, None, :]
-        length = np.maximum(dist, 1e-30)
-        ahead_of_p = np.einsum("pcj,pj->pc", D, N) / length
-        ahead_of_q = -np.einsum("pcj,pcj->pc", D, NQ) / length
-        cosine = np.einsum("pcj,pj->pc", NQ, N)
-        failure = (np.maximum(MIN_NORMAL_COSINE - cosine, 0.0) + np.maximum(ahead_of_p - MAX_AHEAD, 0.0)
-                   + np.maximum(ahead_of_q - MAX_AHEAD, 0.0))
-        if parts is not None:
-            failure += 10.0 * (parts[ids[near]] != parts[s:s + chunk, None])
-        same_side = failure == 0.0
-        first = np.where(same_side.any(axis=1), np.argmax(same_side, axis=1), np.argmin(failure, axis=1))
-        nearest[s:s + chunk] = near[np.arange(near.shape[0]), first]
+        dist, near = tree.query(V[s:s + chunk], k)
+        _first_facing(V, normals, ids, labels, s, np.ascontiguousarray(dist.reshape(-1, k)),
+                      np.ascontiguousarray(near.reshape(-1, k), dtype=np.int64), nearest)
     nearest[ids] = np.arange(ids.size, dtype=np.int32)
     return nearest
+
+
+@numba.njit(cache=True, parallel=True)
+def _first_facing(V, normals, ids, parts, start, dist, near, nearest):
+    """For the vertices ``start + p`` of one chunk, the first of their candidate proxies
+    ``near[p]`` (rows of ``ids``, at distances ``dist[p]``) that passes the same-side test of
+    :func:`nearest_facing_proxy`, else the one that fails it least: the tests' sums in numpy's
+    order (the same choices as its (chunk, k, 3) arrays gave, without them)."""
+    for p in numba.prange(near.shape[0]):
+        v = start + p
+        n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]
+        best = 0
+        least = np.inf
+        chosen = -1
+        for c in range(near.shape[1]):
+            q = ids[near[p, c]]
+            d0, d1, d2 = V[q, 0] - V[v, 0], V[q, 1] - V[v, 1], V[q, 2] - V[v, 2]
+            m0, m1, m2 = normals[q, 0], normals[q, 1], normals[q, 2]
+            length = max(dist[p, c], 1e-30)
+            ahead_of_p = (d0 * n0 + d1 * n1 + d2 * n2) / length
+            ahead_of_q = -(d0 * m0 + d1 * m1 + d2 * m2) / length
+            cosine = m0 * n0 + m1 * n1 + m2 * n2
+            failure = (max(MIN_NORMAL_COSINE - cosine, 0.0) + max(ahead_of_p - MAX_AHEAD, 0.0)
+                       + max(ahead_of_q - MAX_AHEAD, 0.0))
+            if parts.size and parts[q] != parts[v]:
+                failure += 10.0
+            if failure == 0.0:
+                chosen = c
+                break
+            if failure < least:
+                least = failure
+                best = c
+        nearest[v] = near[p, best if chosen < 0 else chosen]
 
 
 def build_proxy(V, normals, count, F=None):

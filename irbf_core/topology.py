@@ -74,6 +74,9 @@ def connected_parts(n, F):
 
     F = np.asarray(F, dtype=np.int64)
     k = F.shape[1] if F.ndim == 2 else 0
-    edges = np.concatenate([F[:, [i, (i + 1) % k]] for i in range(k)]) if k else np.zeros((0, 2), np.int64)
+    # A path through each face's corners connects them: k - 1 of its k edges (a third fewer
+    # entries for the sparse graph of a triangle mesh).
+    edges = (np.concatenate([F[:, [i, i + 1]] for i in range(k - 1)]) if k > 1
+             else np.zeros((0, 2), np.int64))
     A = scipy.sparse.coo_matrix((np.ones(edges.shape[0]), (edges[:, 0], edges[:, 1])), shape=(n, n))
     return scipy.sparse.csgraph.connected_components(A, directed=False)[1]

@@ -167,3 +167,31 @@ def test_a_small_separate_part_keeps_proxies_of_its_own():
     d.solve(20)
     diag = np.linalg.norm(np.ptp(V, axis=0))
     assert np.abs(d.display_vertices()[own] - d.vertices()[own]).max() < 1e-3 * diag
+
+
+def test_the_facing_choice_is_the_first_candidate_that_passes_else_the_least_failing():
+    # The compiled choice against the same tests written out in numpy, on candidates where
+    # many fail: random normals, two part labels.
+    import scipy.spatial
+
+    from irbf_core.proxy import CANDIDATES, MAX_AHEAD, MIN_NORMAL_COSINE, nearest_facing_proxy
+
+    rng = np.random.default_rng(5)
+    V = rng.random((3000, 3))
+    N = rng.normal(size=(3000, 3))
+    N /= np.linalg.norm(N, axis=1)[:, None]
+    parts = (V[:, 0] > 0.5).astype(np.int64)
+    ids = np.sort(rng.choice(3000, 300, replace=False))
+    dist, near = scipy.spatial.cKDTree(V[ids]).query(V, CANDIDATES)
+    D = V[ids[near]] - V[:, None, :]
+    ahead_p = np.einsum("pcj,pj->pc", D, N) / dist.clip(1e-30)
+    ahead_q = -np.einsum("pcj,pcj->pc", D, N[ids[near]]) / dist.clip(1e-30)
+    cosine = np.einsum("pcj,pj->pc", N[ids[near]], N)
+    failure = (np.maximum(MIN_NORMAL_COSINE - cosine, 0) + np.maximum(ahead_p - MAX_AHEAD, 0)
+               + np.maximum(ahead_q - MAX_AHEAD, 0)) + 10.0 * (parts[ids[near]] != parts[:, None])
+    passes = failure == 0
+    first = np.where(passes.any(axis=1), np.argmax(passes, axis=1), np.argmin(failure, axis=1))
+    expected = near[np.arange(3000), first]
+    expected[ids] = np.arange(ids.size)
+    assert 0.1 < passes.any(axis=1).mean() < 0.9  # both branches are exercised
+    assert np.array_equal(nearest_facing_proxy(V, N, ids, parts, chunk=1000), expected)
