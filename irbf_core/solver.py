@@ -418,7 +418,28 @@ def _global_step(data, rhs, Q):
         sol = scipy.linalg.lu_solve(data.factor, np.vstack([rhs, Q - data.rest_points]),
                                     check_finite=False)
         return sol[:data.K]
-    return data.H_inv @ rhs
+    out = np.empty_like(rhs)
+    _times_three_columns(data.H_inv, np.ascontiguousarray(rhs.T), out)
+    return out
+
+
+@numba.njit(cache=True, fastmath=True)
+def _times_three_columns(M, x_T, out):
+    """``out = M @ x_T.T`` for float64 ``M`` (n, k) and ``x_T`` (3, k): the global step's
+    ``H^-1 rhs`` (139 x 139 by 139 x 3 on the armadillo) in 4.6-5.4 us against OpenBLAS's
+    13.5-15.5, ten times a frame."""
+    for i in range(M.shape[0]):
+        a = 0.0
+        b = 0.0
+        c = 0.0
+        for j in range(M.shape[1]):
+            m = M[i, j]
+            a += m * x_T[0, j]
+            b += m * x_T[1, j]
+            c += m * x_T[2, j]
+        out[i, 0] = a
+        out[i, 1] = b
+        out[i, 2] = c
 
 
 def energy(data, X, targets, Q, R=None):
@@ -554,6 +575,7 @@ def warm_solver_kernels():
     M = np.zeros((6, 5), np.float32)
     _add_step_product(M, np.zeros((3, 5), np.float32), np.zeros((6, 3)), np.empty((6, 3)))
     _quadratic_energy(np.eye(5), np.zeros((3, 5)), np.zeros((3, 5)), 0.0)
+    _times_three_columns(np.eye(5), np.zeros((3, 5)), np.empty((5, 3)))
 
 
 @numba.njit(cache=True, fastmath=True)

@@ -349,3 +349,13 @@ def test_the_step_product_is_the_float32_product_added_to_the_value():
     # float32 sums of 139 terms: within a few units of float32 rounding of the terms' size
     bound = 1e-6 * (np.abs(M).astype(np.float64) @ np.abs(step).astype(np.float64))
     assert np.all(np.abs(out - exact) <= bound)
+
+
+def test_the_global_steps_product_is_numpys():
+    from irbf_core.solver import _times_three_columns
+
+    rng = np.random.default_rng(4)
+    M, x = rng.normal(size=(139, 139)), rng.normal(size=(139, 3))
+    out = np.empty((139, 3))
+    _times_three_columns(M, np.ascontiguousarray(x.T), out)
+    assert np.allclose(out, M @ x, rtol=1e-12, atol=1e-12)
