@@ -103,12 +103,22 @@ def nearest_facing_proxy(V, normals, ids, parts=None, chunk=200_000):
     a label per vertex) never passes. When no candidate passes, the one that fails least is
     taken.
 
+    A normal that is not finite counts as zero (it passes no test).
+
     Returns ``nearest`` (n,) int32, rows of ``ids``; a proxy is its own nearest.
     """
-    V = np.ascontiguousarray(V, dtype=np.float64)
+    V = np.ascontiguousarray(V, dtype=np.float64).reshape(-1, 3)
+    # The compiled pass checks no bounds: the shapes are checked here.
     normals = np.ascontiguousarray(normals, dtype=np.float64)
+    if normals.shape != V.shape:
+        raise ValueError(f"normals of shape {normals.shape} for vertices of shape {V.shape}")
+    normals = np.where(np.isfinite(normals).all(axis=1)[:, None], normals, 0.0)
     ids = np.asarray(ids, dtype=np.int64)
+    if ids.size and (ids.min() < 0 or ids.max() >= V.shape[0]):
+        raise ValueError(f"proxy ids outside 0..{V.shape[0] - 1}")
     labels = np.zeros(0, np.int64) if parts is None else np.ascontiguousarray(parts, dtype=np.int64)
+    if parts is not None and labels.shape != (V.shape[0],):
+        raise ValueError(f"{labels.shape} part labels for {V.shape[0]} vertices")
     tree = scipy.spatial.cKDTree(V[ids])
     k = min(CANDIDATES, ids.size)
     nearest = np.empty(V.shape[0], dtype=np.int32)
@@ -124,8 +134,9 @@ def nearest_facing_proxy(V, normals, ids, parts=None, chunk=200_000):
 def _first_facing(V, normals, ids, parts, start, dist, near, nearest):
     """For the vertices ``start + p`` of one chunk, the first of their candidate proxies
     ``near[p]`` (rows of ``ids``, at distances ``dist[p]``) that passes the same-side test of
-    :func:`nearest_facing_proxy`, else the one that fails it least: the tests' sums in numpy's
-    order (the same choices as its (chunk, k, 3) arrays gave, without them)."""
+    :func:`nearest_facing_proxy`, else the one that fails it least. The tests' sums are taken
+    in numpy's order, so the choices are those of the same tests on (chunk, k, 3) arrays
+    (``tests/test_proxy.py``), for finite normals."""
     for p in numba.prange(near.shape[0]):
         v = start + p
         n0, n1, n2 = normals[v, 0], normals[v, 1], normals[v, 2]

@@ -512,8 +512,8 @@ class _RunningProduct:
 def _add_step_product(M, step_T, value, out):
     """``out = value + M @ step_T.T`` for ``M`` (n, k) float32, ``step_T`` (3, k) float32 and
     ``value`` (n, 3) float64: each row of M against the three contiguous columns of the step
-    at once, which vectorises along k. OpenBLAS's product with a (k, 3) right side took 2.9x as
-    long here (2,319 x 139, one thread: 116 against 41 us; docs/changelog.md, 2026-12-25)."""
+    at once, which vectorises along k. OpenBLAS's product with a (k, 3) right side takes 2.9x as
+    long (2,319 x 139, one thread: 116 against 41 us; docs/changelog.md, 2026-12-25)."""
     for i in range(M.shape[0]):
         a = numba.float32(0.0)
         b = numba.float32(0.0)
@@ -562,7 +562,7 @@ class SolveCarry:
 def _other_terms(data, soft, Y):
     """The energy at displacement Y but the spheres': lambda, the rotation-free term and the
     soft constraints. One compiled pass instead of four numpy calls: it runs once or twice an
-    iteration, and the calls' overhead was 0.36 ms of a 2.8 ms solve on the armadillo."""
+    iteration, and their call overhead is 0.36 ms of a 2.8 ms solve on the armadillo."""
     Y_T = np.ascontiguousarray(Y.T)
     if not soft.active:
         return _quadratic_energy(data.Q_energy, Y_T, np.zeros_like(Y_T), 0.0)

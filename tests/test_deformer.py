@@ -169,22 +169,41 @@ def test_an_open_surface_bends_without_crumpling(open_head_bend):
     assert s["p999_edge_stretch"] <= 2.0, s
 
 
-def test_after_warm_kernels_a_frame_compiles_nothing(default):
-    # The first drag after install must not wait for numba: every kernel a frame runs was
-    # compiled by warm_kernels for the very types the frame passes.
-    import numba
-
-    from irbf_core import display, proxy, rotations, solver, warm_kernels
-
-    warm_kernels()
-    kernels = [k for module in (solver, rotations, display, proxy) for k in vars(module).values()
-               if isinstance(k, numba.core.registry.CPUDispatcher)]
-    before = {k: len(k.signatures) for k in kernels}
-    d = Deformer(V, F, IRBFParams(**BASE))
-    d.set_handles(bend())
+WARM_THEN_FRAMES = """
+import json, numba, numpy as np, trimesh
+from irbf_core import Deformer, Handle, IRBFParams, display, proxy, rotations, solver, warm_kernels
+warm_kernels()
+kernels = [k for module in (solver, rotations, display, proxy) for k in vars(module).values()
+           if isinstance(k, numba.core.registry.CPUDispatcher)]
+before = {k: len(k.signatures) for k in kernels}
+m = trimesh.creation.capsule(height=2.0, radius=0.3, count=(16, 16))
+V, F = np.asarray(m.vertices), np.asarray(m.faces)
+order = np.argsort(V[:, 2])
+T = np.eye(4)
+T[:3, 3] = (0.2, 0.0, 0.1)
+d = Deformer(V, F, IRBFParams(n_centers=50, grid_resolution=32))
+for mode, count in (("soft", 40), ("hard", 4)):
+    d.set_params(constraint_mode=mode)
+    d.set_handles([Handle(order[:count]), Handle(order[-count:], T)])
     d.solve(10)
-    d.set_handles(bend()[:1] + [Handle(bend()[1].vertices[1:], bend()[1].transform)])
+    d.set_handles([Handle(order[:count]), Handle(order[-count + 1:], T)])
     d.solve(10)
+    assert d.constraint_mode == mode
     d.display_vertices()
-    assert {k.py_func.__name__: len(k.signatures) - n for k, n in before.items()
-            if len(k.signatures) != n} == {}
+print(json.dumps({k.py_func.__name__: len(k.signatures) - n for k, n in before.items()
+                  if len(k.signatures) != n}))
+"""
+
+
+def test_after_warm_kernels_a_frame_compiles_nothing():
+    # The first drag after install must not wait for numba: every kernel a frame runs, in soft
+    # and in hard mode, was compiled by warm_kernels for the very types the frame passes. In a
+    # process of its own: numba keeps what any earlier test compiled.
+    import json
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", WARM_THEN_FRAMES], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == {}

@@ -923,7 +923,8 @@ def visible_voxels(domain: VoxelDomain, centers, sources, step=0.5):
 @numba.njit(cache=True, parallel=True)
 def _straight_distances(C, P, out):
     """``out[j, i] = |P[i] - C[j]|``, summed as ``np.linalg.norm`` sums (the same values)
-    without its (m, n, 3) temporary: 0.6-0.9 s of a round mesh's FMM before."""
+    without its (m, n, 3) temporary, which costs 0.6-0.9 s on a round mesh (docs/changelog.md,
+    2026-12-25)."""
     for j in numba.prange(C.shape[0]):
         for i in range(P.shape[0]):
             x, y, z = P[i, 0] - C[j, 0], P[i, 1] - C[j, 1], P[i, 2] - C[j, 2]
