@@ -195,3 +195,16 @@ def test_the_facing_choice_is_the_first_candidate_that_passes_else_the_least_fai
     expected[ids] = np.arange(ids.size)
     assert 0.1 < passes.any(axis=1).mean() < 0.9  # both branches are exercised
     assert np.array_equal(nearest_facing_proxy(V, N, ids, parts, chunk=1000), expected)
+
+
+@pytest.mark.parametrize("what", ["normals", "parts", "ids"])
+def test_the_facing_choice_checks_its_inputs_shapes(what):
+    # The compiled pass reads without bounds checks: a wrong shape must not reach it.
+    from irbf_core.proxy import nearest_facing_proxy
+
+    V = np.random.default_rng(0).random((50, 3))
+    args = {"normals": np.ones((50, 3)), "ids": np.arange(10), "parts": np.zeros(50, np.int64)}
+    args[what] = {"normals": np.ones((49, 3)), "parts": np.zeros(3, np.int64),
+                  "ids": np.array([0, 50])}[what]
+    with pytest.raises(ValueError):
+        nearest_facing_proxy(V, args["normals"], args["ids"], args["parts"])
