@@ -581,18 +581,12 @@ def warm_solver_kernels():
 @numba.njit(cache=True, fastmath=True)
 def _quadratic_energy(Q, Y_T, L_T, scale):
     """``sum(Y * (Q @ Y)) - 2 scale sum(Y * L)`` for Y and L given transposed, (3, K)."""
+    QY = np.empty((Q.shape[0], 3))
+    _times_three_columns(Q, Y_T, QY)
     total = 0.0
     for k in range(Q.shape[0]):
-        a = 0.0
-        b = 0.0
-        c = 0.0
-        for j in range(Q.shape[1]):
-            q = Q[k, j]
-            a += q * Y_T[0, j]
-            b += q * Y_T[1, j]
-            c += q * Y_T[2, j]
-        total += (Y_T[0, k] * (a - 2.0 * scale * L_T[0, k]) + Y_T[1, k] * (b - 2.0 * scale * L_T[1, k])
-                  + Y_T[2, k] * (c - 2.0 * scale * L_T[2, k]))
+        for c in range(3):
+            total += Y_T[c, k] * (QY[k, c] - 2.0 * scale * L_T[c, k])
     return total
 
 
