@@ -8,6 +8,11 @@ Row of a point p (length K = m + 4)::
 with the paper's inverse multiquadric ``Phi(r) = 1 / sqrt(r^2 + h^2)`` or a Gaussian
 ``Phi(r) = exp(-(r/h)^2)`` (see :func:`gaussian` for why).
 
+With ``fine_width = f > 0`` every centre carries a second, narrower function: the row is
+``[p, 1, phi_1..m(p; h), phi_1..m(p; f h)]`` (:func:`basis_rbf`). The wide block keeps the map
+smooth; the narrow one lets the rotation change within a part as thin as a handle region, so
+that a part beyond an anchor is not swung round it as a lever (docs/distances.md).
+
 The normalisation makes the phi sum to one (constants reproduced); the affine part makes every
 affine map exact: with ``X = [A^T; t^T; 0]``, ``beta(p) @ X = A p + t``.
 """
@@ -95,6 +100,30 @@ def _normalized_gaussian(D, hh, out):
             total += e
         for j in range(m):
             out[i, j] /= total
+
+
+def basis_rbf(D, h, kernel="gaussian", fine_width=0.0, dtype=np.float64):
+    """The RBF block of a basis row from centre distances ``D`` (n, m): :func:`normalized_rbf`
+    at width ``h``, then, when ``fine_width > 0``, the same at ``fine_width * h``; (n, m) or
+    (n, 2 m). Each block sums to one."""
+    wide = normalized_rbf(D, h, dtype=dtype, kernel=kernel)
+    if not fine_width:
+        return wide
+    return np.hstack([wide, normalized_rbf(D, h * fine_width, dtype=dtype, kernel=kernel)])
+
+
+def fine_coefficient_rows(basis):
+    """Rows (m, K) giving the fine block's coefficients ``a_fine = W[m:] z`` from a basis'
+    coefficients; (0, K) for a single-scale basis. A penalty ``fine_lambda |a_fine|^2`` on them
+    (a rotation-free term, zero at the identity) keeps the narrow functions for where the wide
+    ones cannot follow the pose."""
+    K = AFFINE_ROWS + basis.rank
+    if not basis.fine_width:
+        return np.zeros((0, K))
+    m = basis.directions.shape[0] // 2
+    rows = np.zeros((m, K))
+    rows[:, AFFINE_ROWS:] = basis.directions[m:]
+    return rows
 
 
 def irbf_basis(points, D, h, kernel="gaussian"):
@@ -207,6 +236,9 @@ class Basis:
         The same rows in 16 bits (:mod:`irbf_core.display`), which every frame's display reads.
     proxy_T : (r, 4 n_p) float32 array or None
         Rows and Jacobian rows of the proxies (:func:`irbf_core.proxy.proxy_rows`), transposed.
+    fine_width : float
+        Width of the second kernel block over ``h`` (0: one block; :func:`basis_rbf`).
+        ``directions`` then has 2 m rows, the wide block's first.
     """
 
     h: float
@@ -218,10 +250,12 @@ class Basis:
     display_T: np.ndarray = None
     display_codes: QuantizedRows = None
     proxy_T: np.ndarray = None
+    fine_width: float = 0.0
 
     @property
     def rank(self):
-        """Number of RBF coefficient directions solved for (``<= m - 1``)."""
+        """Number of RBF coefficient directions solved for (``<= m - 1``, ``2 m - 1`` with
+        ``fine_width``)."""
         return self.directions.shape[1]
 
 
@@ -231,12 +265,12 @@ def exact_rows(pre, basis, P, chunk=65536):
     out = np.empty((P.shape[0], basis.rank))
     with shared_trees():  # one build of the surface's trees for every chunk
         for s in range(0, P.shape[0], chunk):
-            out[s:s + chunk] = normalized_rbf(pre.distance(P[s:s + chunk]), basis.h,
-                                              kernel=basis.kernel) @ basis.directions
+            out[s:s + chunk] = basis_rbf(pre.distance(P[s:s + chunk]), basis.h, basis.kernel,
+                                         basis.fine_width) @ basis.directions
     return out
 
 
-def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536):
+def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536, fine_width=0.0):
     """The IRBF rows of a precomputation's structure points and vertices.
 
     Parameters
@@ -247,24 +281,31 @@ def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536):
     kernel : {"gaussian", "imq"}
     rank_tol : float
         See :func:`reduced_rbf_directions`.
+    chunk : int
+        Points per block of the vertex rows.
+    fine_width : float
+        A second kernel block at ``fine_width * h`` (0: none; :func:`basis_rbf`).
 
     Returns
     -------
     Basis
     """
     with shared_trees():  # the proxies' distances and rows ask one surface's trees
-        return _build_basis(pre, h, kernel, rank_tol, chunk)
+        return _build_basis(pre, h, kernel, rank_tol, chunk, float(fine_width))
 
 
-def _build_basis(pre, h, kernel, rank_tol, chunk):
+def _build_basis(pre, h, kernel, rank_tol, chunk, fine_width):
     from .proxy import proxy_rows
     from .rigidity import bending_rows, rest_edges
 
     m = pre.m
     plus, minus = pre.structure_points()
     nb = plus.shape[0]
-    phi_plus = normalized_rbf(pre.D_plus.reshape(-1, m), h, kernel=kernel)
-    phi_minus = normalized_rbf(pre.D_minus.reshape(-1, m), h, kernel=kernel)
+    def rbf(D):
+        return basis_rbf(D, h, kernel, fine_width)
+
+    phi_plus = rbf(pre.D_plus.reshape(-1, m))
+    phi_minus = rbf(pre.D_minus.reshape(-1, m))
     if pre.proxy is None:
         points, D_points = pre.Vn, pre.D_vertices
     else:
@@ -274,10 +315,10 @@ def _build_basis(pre, h, kernel, rank_tol, chunk):
     chunks = [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)]
 
     # One chunk (up to 65,536 points) is computed once and serves the Gram matrix and the rows.
-    single = normalized_rbf(D_points, h, kernel=kernel) if len(chunks) == 1 else None
+    single = rbf(D_points) if len(chunks) == 1 else None
 
     def phi_points(c):
-        return single if single is not None else normalized_rbf(D_points[c], h, kernel=kernel)
+        return single if single is not None else rbf(D_points[c])
 
     # The vertex block (on a proxy, the proxies stand for the vertices) streams in chunks:
     # no (n, m) float64 array.
@@ -293,9 +334,9 @@ def _build_basis(pre, h, kernel, rank_tol, chunk):
     basis = Basis(h=float(h), kernel=kernel, directions=W,
                   G=(rows_plus - rows_minus).reshape(nb * 3, -1),
                   bending_rows=bending_rows(rows_plus, rows_minus).reshape(nb * 3, -1),
-                  rest_edges=rest_edges(pre.spheres.radii))
+                  rest_edges=rest_edges(pre.spheres.radii), fine_width=fine_width)
     if pre.proxy is not None:
-        rows = normalized_rbf(D_points, h, kernel=kernel) @ W
+        rows = rbf(D_points) @ W
         basis.proxy_T = np.ascontiguousarray(
             proxy_rows(lambda P: exact_rows(pre, basis, P), points, rows).T.astype(np.float32))
         return basis

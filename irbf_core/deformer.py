@@ -23,8 +23,8 @@ from dataclasses import replace
 import numba
 import numpy as np
 
-from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, identity_coefficients,
-                    normalized_rbf)
+from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, fine_coefficient_rows,
+                    identity_coefficients, normalized_rbf)
 from .display import _accumulate_shares, quantize_rows, quantized_positions
 from .errors import IRBFError
 from .handles import check_handles
@@ -109,7 +109,7 @@ class Deformer:
         p = self.params
         first = STAGES.index(stage)
         if first <= STAGES.index("basis"):
-            self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol)
+            self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol, fine_width=p.fine_width)
             self._last_rows = None  # constrained ids, their rows and B^T B (this basis)
         if first <= STAGES.index("weights"):
             self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
@@ -125,8 +125,13 @@ class Deformer:
             p = self.params
             with single_threaded():
                 if self._system is None:
-                    self._system = rigidity_system(self.basis.G, self.weights, p.lam,
-                                                   self.basis.bending_rows, self._bending_weights)
+                    # The fine block's penalty is rotation-free like the bending term: both go
+                    # into the constant matrix.
+                    fine = fine_coefficient_rows(self.basis)
+                    self._system = rigidity_system(
+                        self.basis.G, self.weights, p.lam,
+                        np.vstack([self.basis.bending_rows, fine]),
+                        np.concatenate([self._bending_weights, np.full(fine.shape[0], p.fine_lambda)]))
                 ids = self._constrained if self._constrained is not None else np.zeros(0, np.int64)
                 B, BtB = self._constraint_rows(ids)
                 self._solver = solver_precompute(None, None, B, p.lam, p.constraint_weight,
@@ -214,12 +219,13 @@ class Deformer:
 
     @property
     def rank(self):
-        """Number of RBF coefficient directions solved for (``<= m - 1``)."""
+        """Number of RBF coefficient directions solved for (``<= m - 1``; ``2 m - 1`` with
+        ``fine_width``)."""
         return self.basis.rank
 
     @property
     def rbf_directions(self):
-        """``W`` (m, r): the paper's coefficients are ``a = W z``."""
+        """``W`` (m, r), (2 m, r) with ``fine_width``: the paper's coefficients are ``a = W z``."""
         return self.basis.directions
 
     @property
@@ -245,7 +251,8 @@ class Deformer:
         return exact_rows(self.pre, self.basis, P, chunk)
 
     def rbf_coefficients(self):
-        """The paper's coefficients ``a_j`` (m, 3) of the current map (``a = W z``)."""
+        """The paper's coefficients ``a_j`` (m, 3) of the current map (``a = W z``); (2 m, 3),
+        the wide block's first, with ``fine_width``."""
         return self.rbf_directions @ self.X[AFFINE_ROWS:]
 
     # ----------------------------------------------------------------- parameters

@@ -29,9 +29,9 @@ INVALIDATES = {
     "min_sphere_radius": "precompute", "max_spheres": "precompute", "min_spheres": "precompute",
     "sphere_coverage": "precompute", "seed": "precompute",
     "proxy_threshold": "precompute", "proxy_size": "precompute",
-    "kernel": "basis", "h": "basis", "rank_tol": "basis",
+    "kernel": "basis", "h": "basis", "rank_tol": "basis", "fine_width": "basis",
     "rim_weight": "weights", "weight_power": "weights",
-    "lam": "solver", "constraint_weight": "solver", "constraint_mode": "solver",
+    "lam": "solver", "fine_lambda": "solver", "constraint_weight": "solver", "constraint_mode": "solver",
     "iterations": "nothing",
 }
 
@@ -76,6 +76,8 @@ class IRBFParams:
     h: float = 0.17
     lam: float = 1e-8
     rank_tol: float = 1e-5
+    fine_width: float = 0.0
+    fine_lambda: float = 1e-4
     weight_power: float = 1.0
     constraint_weight: float = 1e4
     constraint_mode: str = "auto"
@@ -112,6 +114,10 @@ class IRBFParams:
         if self.proxy_threshold < 0 or self.proxy_size < 1:
             raise IRBFError(f"proxy_threshold must be >= 0 (0: never) and proxy_size >= 1 "
                             f"(got {self.proxy_threshold}, {self.proxy_size})")
+        if not (np.isfinite(self.fine_width) and 0 <= self.fine_width < 1):
+            raise IRBFError(f"fine_width must be in [0, 1) (0: one kernel width; got {self.fine_width})")
+        if not (np.isfinite(self.fine_lambda) and self.fine_lambda >= 0):
+            raise IRBFError(f"fine_lambda must be >= 0 (got {self.fine_lambda})")
         if self.min_spheres < 0:
             raise IRBFError(f"min_spheres must be >= 0 (got {self.min_spheres})")
         if self.iterations < 0:

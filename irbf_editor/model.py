@@ -45,8 +45,8 @@ AUTOSAVE_SECONDS = 30.0
 #: per vertex each with 150 centres: 65 MB on the armadillo).
 PRELOAD_BYTES = 1_000_000_000
 #: Parameters that only change the solve (the rest of IRBFParams needs a precomputation).
-SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "weight_power", "constraint_weight",
-              "constraint_mode", "iterations")
+SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "fine_width", "fine_lambda",
+              "weight_power", "constraint_weight", "constraint_mode", "iterations")
 
 
 class EditorModel:

@@ -14,11 +14,11 @@ from irbf_core.shapes import touching_parts
 MEMBERS = [9, 16]
 
 
-def leak(seed, method):
+def leak(seed, method, **params):
     V, F, info = touching_parts(seed)
     lift = np.eye(4)
     lift[:3, 3] = info["lift"]
-    d = Deformer(V, F, IRBFParams(distance=method))
+    d = Deformer(V, F, IRBFParams(distance=method, **params))
     d.set_handles([Handle(info["anchor"]), Handle(info["moved"], lift)])
     d.solve(200)
     U = d.vertices()
@@ -37,3 +37,10 @@ def test_the_other_part_stays(seed, method):
 def test_euclidean_distances_drag_the_other_part_along(seed):
     # The contrast that shows each member is a case: across the slot the parts are close.
     assert leak(seed, "euclidean") > 0.3
+
+
+def test_a_fine_kernel_keeps_bridged_bars_apart():
+    # Member 0: two bars joined by a bridge (slot 0.76 voxel), the bridge anchored. One kernel
+    # width swings the free bar round the anchored bridge as a lever (FMM 19.2%); a second
+    # kernel at half the width lets the rotation change within the bridge (1.8%, 2026-12-25).
+    assert leak(0, "fmm", fine_width=0.5, rank_tol=1e-4) <= 0.03
