@@ -3,6 +3,7 @@ beside libigl's ARAP measured in the same run.
 
     python benchmarks/editor_frame.py [--mesh armadillo.obj] [--frames 120] [--iterations 10]
                                       [--busy N] [--busy-kind python|blas] [--distance NAME]
+                                      [--set fine_width=0.5,...]
 
 A frame is what ``EditorModel.step`` does during a drag: move the handles
 (``set_handle_transforms``), ``iterations`` warm-started local/global iterations and the display
@@ -24,7 +25,7 @@ import os
 import time
 
 import numpy as np
-from _survey import DATA, require_data
+from _survey import DATA, parse_settings, require_data
 
 BUSY_PYTHON = "x = 0\nwhile True:\n    x = (x * 31 + 7) % 1000003\n"
 BUSY_BLAS = "import numpy as np\na = np.random.rand(600, 600)\nwhile True:\n    a = a @ a\n    a /= np.abs(a).max()\n"
@@ -64,6 +65,7 @@ def main():
     ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--iterations", type=int, default=10)
     ap.add_argument("--distance", default="euclidean")
+    ap.add_argument("--set", default="", help="other IRBFParams, key=value,... (fine_width=0.5)")
     ap.add_argument("--busy", type=int, default=0, help="busy neighbour processes")
     ap.add_argument("--busy-kind", choices=["python", "blas"], default="python")
     ap.add_argument("--busy-niceness", type=int, default=0,
@@ -72,7 +74,8 @@ def main():
     require_data()
     V, F = load_mesh(DATA / "meshes" / args.mesh)
     warm_kernels()
-    d = Deformer(V, F, IRBFParams(distance=args.distance), cache=True)
+    d = Deformer(V, F, IRBFParams.from_dict({"distance": args.distance, **parse_settings(args.set)}),
+                 cache=True)
     axis = int(np.argmax(np.ptp(V, axis=0)))
     side = (axis + 1) % 3
     lo, hi = np.quantile(V[:, axis], [0.03, 0.97])
