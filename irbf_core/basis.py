@@ -301,6 +301,7 @@ def _build_basis(pre, h, kernel, rank_tol, chunk, fine_width):
     m = pre.m
     plus, minus = pre.structure_points()
     nb = plus.shape[0]
+
     def rbf(D):
         return basis_rbf(D, h, kernel, fine_width)
 
