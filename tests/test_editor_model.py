@@ -193,6 +193,24 @@ def test_rim_weight_is_a_solve_setting_with_undo(model):
     assert model.params.rim_weight == 0.25 and model.deformer.params.rim_weight == 0.25
 
 
+def test_fine_width_rebuilds_the_basis_without_a_precomputation_and_undoes(model):
+    # The fine width slider: a second kernel block (twice the coefficient columns), the pose's
+    # handles still met, and undo goes back to the one-width basis.
+    k = pose(model)
+    tip = model.handles[k].vertices
+    target = model.posed[tip].copy()
+    pre, columns = model.deformer.pre, model.deformer.rbf_directions.shape[0]
+    model.set_param("fine_width", 0.5)
+    model.settle()
+    assert model.deformer.pre is pre
+    assert model.deformer.rbf_directions.shape[0] == 2 * columns
+    assert np.allclose(model.posed[tip], target, atol=0.01)
+    model.undo()
+    model.settle()
+    assert model.params.fine_width == 0.0
+    assert model.deformer.rbf_directions.shape[0] == columns
+
+
 def test_status_line_follows_every_command(model):
     k = pose(model)
     assert model.undo() and model.status == "undone"
