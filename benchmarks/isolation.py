@@ -2,6 +2,7 @@
 
     python benchmarks/isolation.py [--distance fmm] [--settings "h=0.15" "lam=1e-5" ...]
     python benchmarks/isolation.py --family N [--first K] [--methods fmm,heat,mvc] [--set k=v,...]
+                                   [--figures DIR]
 
 With ``--family`` the shapes are N members of irbf_core.shapes.touching_parts (seeds K to
 K + N - 1: forks, jaws, fingers and bridged bars, slots of 0.3-2 voxels, some bent, all turned
@@ -26,6 +27,7 @@ identity (``irbf_core.solver.AFFINE_GAUGE``).
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 import numpy as np
 from _survey import parse_settings
@@ -47,7 +49,8 @@ def irbf_params(distance, settings):
 
 
 def family_leak(V, F, info, params, iterations=200):
-    """(leak, energy, held energy) of a touching-parts member (see the module doc)."""
+    """(leak, energy, held energy, posed vertices (n, 3)) of a touching-parts member (see the
+    module doc)."""
     from irbf_core import Deformer, Handle
 
     lift = np.eye(4)
@@ -62,8 +65,24 @@ def family_leak(V, F, info, params, iterations=200):
     held = d.energy()
     d.reset_pose()
     d.solve(iterations)
-    leak = np.linalg.norm(d.vertices()[other] - V[other], axis=1).max() / np.linalg.norm(info["lift"])
-    return leak, d.energy(), held
+    U = d.vertices()
+    leak = np.linalg.norm(U[other] - V[other], axis=1).max() / np.linalg.norm(info["lift"])
+    return leak, d.energy(), held, U
+
+
+def member_figure(path, V, F, info, posed):
+    """Rest and posed shapes of a member side by side, turned back into the profile's frame
+    (the parts upright, the lift towards the viewer's left), coloured by edge stretch."""
+    from _render import render
+
+    from irbf_core.metrics import VertexStretch
+
+    stretch = VertexStretch(V, F)
+    turn = info["turn"]
+    shapes = [("rest", V @ turn)] + [(label, U @ turn) for label, U in posed]
+    colors = [None] + [stretch(U) for _, U in posed]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    render(path, shapes, F, look=(0.5, -1.0, 0.25), colors=colors, up=2)
 
 
 def family(args):
@@ -78,11 +97,14 @@ def family(args):
         f"{m + ' leak %':>12s} {'energy':>10s} {'held':>10s}" for m in args.methods.split(",")))
     leaks = {m: [] for m in args.methods.split(",")}
     for seed, V, F, info in members:
-        cells = []
+        cells, posed = [], []
         for method in args.methods.split(","):
-            leak, e, held = family_leak(V, F, info, irbf_params(method, settings))
+            leak, e, held, U = family_leak(V, F, info, irbf_params(method, settings))
             leaks[method].append(leak)
             cells.append(f"{100 * leak:12.1f} {e:10.3e} {held:10.3e}")
+            posed.append((f"{method}: leak {100 * leak:.1f}%", U))
+        if args.figures:
+            member_figure(Path(args.figures) / f"family_{seed}.png", V, F, info, posed)
         print(f"{seed:<8d} {info['kind']:8s} {info['slot_voxels']:8.2f} {str(info['bent']):>5s} "
               + " ".join(cells), flush=True)
     print()
@@ -100,6 +122,7 @@ def main():
     ap.add_argument("--first", type=int, default=0, help="seed of the first member")
     ap.add_argument("--methods", default="euclidean,fmm,heat,mvc")
     ap.add_argument("--set", default="", help="IRBFParams for the family, key=value,...")
+    ap.add_argument("--figures", help="with --family: a picture per member in this folder")
     args = ap.parse_args()
     if args.family:
         return family(args)

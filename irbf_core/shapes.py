@@ -374,7 +374,7 @@ def touching_parts(seed=0, kind=None, slot_voxels=None, subdivisions=4):
         part's tip and of the other part's tip; ``lift``: the moved tip's translation (3,);
         ``kind``, ``slot``: the slot's width, ``slot_voxels``, ``bent``; ``profile``: (n, 3)
         each vertex in the profile's frame before the bend and turn (x across the parts, z
-        along them).
+        along them); ``turn``: (3, 3) the rotation applied last (``V @ turn`` undoes it).
     """
     rng = np.random.default_rng(seed)
     kind = TOUCHING_KINDS[rng.integers(len(TOUCHING_KINDS))] if kind is None else kind
@@ -445,5 +445,6 @@ def touching_parts(seed=0, kind=None, slot_voxels=None, subdivisions=4):
     lift_dir = R @ np.array([0.0, 1.0, 0.0])  # out of the profile's plane
     info = {"kind": kind, "slot": slot, "slot_voxels": slot_voxels, "bent": bent,
             "anchor": np.flatnonzero(joint(P)), "moved": np.flatnonzero(moved(P)),
-            "other": np.flatnonzero(other(P)), "lift": 0.3 * lift_dir, "profile": P}
+            "other": np.flatnonzero(other(P)), "lift": 0.3 * lift_dir, "profile": P,
+            "turn": R}
     return np.asarray(V, dtype=np.float64), F, info
