@@ -61,6 +61,22 @@ def test_pose_json_writes_mesh_and_report(capsule_files, tmp_path):
     assert 1.0 <= r["p999_edge_stretch"] <= r["max_edge_stretch"] < 2.0
 
 
+def test_pose_fine_width_is_used_and_checked(capsule_files, tmp_path, capsys):
+    mesh, pose, V, F, bottom, top = capsule_files
+    out, report = tmp_path / "posed.obj", tmp_path / "report.json"
+    assert main(["pose", str(mesh), "--handles", str(pose), "--centers", "40", "--fine-width", "0.5",
+                 "--report", str(report), "-o", str(out), "--quiet"]) == 0
+    r = json.loads(report.read_text())
+    assert r["params"]["fine_width"] == 0.5
+    U, _ = load_mesh(out)
+    assert np.allclose(U[top], V[top] + [0.4, 0, 0], atol=0.005 * np.linalg.norm(np.ptp(V, 0)))
+    assert main(["pose", str(mesh), "--handles", str(pose), "--fine-width", "1.5",
+                 "-o", str(tmp_path / "bad.obj"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fine_width" in err[0]
+    assert not (tmp_path / "bad.obj").exists()
+
+
 @pytest.mark.parametrize("name", ["bar", "cylinder", "cactus"])
 def test_survey_solids_meet_the_targets(name, tmp_path):
     survey = shared_data("survey")
