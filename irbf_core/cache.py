@@ -12,6 +12,8 @@ import hashlib
 import io
 import json
 import os
+import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +71,46 @@ def save_entry(key, arrays, folder=None):
         return path
     except OSError:
         return None
+
+
+@contextmanager
+def entry_lock(key, folder=None, poll=None):
+    """Hold the lock of entry ``key`` while it is computed, so that another process about to
+    compute the same entry waits, then loads it, instead of computing it too (the editor's two
+    warming processes start on one shape's shared voxel domain together).
+
+    An advisory lock on ``<key>.lock`` (``fcntl.flock``): the system releases it when its holder
+    ends, so a killed process never blocks another. ``poll()`` is called about every 50 ms
+    while waiting; it may raise (a cancelled job). Where there is no ``fcntl`` (Windows) or the
+    folder cannot be written, no lock is taken and the work goes on unlocked.
+    """
+    try:
+        import fcntl
+    except ImportError:
+        fcntl = None
+    handle = None
+    if fcntl is not None:
+        folder = Path(folder) if folder else cache_dir()
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            handle = open(folder / f"{key}.lock", "a")
+        except OSError:
+            handle = None
+    try:
+        while handle is not None:
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if poll is not None:
+                    poll()
+                time.sleep(0.05)
+            except OSError:  # a file system without locks
+                break
+        yield
+    finally:
+        if handle is not None:
+            handle.close()  # releases the lock
 
 
 def has_entry(key, folder=None):

@@ -226,3 +226,52 @@ def test_a_bad_shape_entry_is_computed_again(tmp_path, mesh, damage):
     d = Deformer(V, F, PARAMS, cache=tmp_path)
     assert "spheres" in d.timings and "shape_cache_load" not in d.timings
     assert np.array_equal(d.pre.D_vertices, precompute(V, F, PARAMS).D_vertices)
+
+
+def _precompute_after(barrier, V, F, params, folder):
+    barrier.wait()
+    d = Deformer(V, F, params, cache=folder)
+    return sorted(d.timings), d.pre.D_vertices
+
+
+def test_two_processes_compute_a_shared_stage_once(tmp_path, mesh):
+    # Two processes open one shape together (the editor's warming processes): one computes
+    # the spheres and the voxel domain, the other waits for each under its entry's lock and
+    # loads it. Both end with the same distances.
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    V, F = mesh
+    context = multiprocessing.get_context("spawn")
+    barrier = context.Manager().Barrier(2)
+    with ProcessPoolExecutor(2, mp_context=context) as pool:
+        runs = [pool.submit(_precompute_after, barrier, V, F, IRBFParams(**{**PARAMS.to_dict(), "distance": m}),
+                            tmp_path) for m in ("fmm", "heat")]
+        (first, D_fmm), (second, D_heat) = [r.result(timeout=300) for r in runs]
+    stages = first + second
+    assert stages.count("spheres") == 1 and stages.count("shape_cache_load") == 1
+    assert stages.count("domain") == 1 and stages.count("domain_cache_load") == 1
+    assert np.array_equal(D_fmm, Deformer(V, F, PARAMS, cache=False).pre.D_vertices)
+    assert D_heat.shape == D_fmm.shape
+
+
+def test_a_job_waiting_for_a_locked_stage_can_be_cancelled(tmp_path, mesh):
+    # Another process holds the spheres' entry: the job waits, and a cancel still ends it.
+    import threading
+
+    from irbf_core.cache import entry_lock
+
+    V, F = mesh
+    outcome = []
+
+    def job():
+        try:
+            Deformer(V, F, PARAMS, cache=tmp_path, progress=lambda fraction, stage: False)
+        except Cancelled:
+            outcome.append("cancelled")
+
+    with entry_lock(shape_key(V, F, PARAMS), tmp_path):
+        worker = threading.Thread(target=job, daemon=True)
+        worker.start()
+        worker.join(60)
+        assert not worker.is_alive() and outcome == ["cancelled"]
