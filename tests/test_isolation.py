@@ -39,8 +39,10 @@ def test_euclidean_distances_drag_the_other_part_along(seed):
     assert leak(seed, "euclidean") > 0.3
 
 
-def test_a_fine_kernel_keeps_bridged_bars_apart():
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+def test_a_fine_kernel_keeps_bridged_bars_apart(method):
     # Member 0: two bars joined by a bridge (slot 0.76 voxel), the bridge anchored. One kernel
-    # width swings the free bar round the anchored bridge as a lever (FMM 19.2%); a second
-    # kernel at half the width lets the rotation change within the bridge (1.8%, 2026-12-25).
-    assert leak(0, "fmm", fine_width=0.5, rank_tol=1e-4) <= 0.03
+    # width swings the free bar round the anchored bridge as a lever (FMM 19.2%, Heat 9.5%); a
+    # second kernel at half the width lets the rotation change within the bridge (1.8% and
+    # 2.0%, 2026-12-25).
+    assert leak(0, method, fine_width=0.5, rank_tol=1e-4) <= 0.03
