@@ -422,9 +422,9 @@ def parameters_section(view):
     param_slider(view, "fewest spheres", "min_spheres", int, 0, 2000)
     param_slider(view, "max overlap", "max_overlap", float, 0.0, 0.9)
     param_slider(view, "h", "h", float, 0.02, 0.5)
-    param_slider(view, "fine width (0: off)", "fine_width", float, 0.0, 0.9)
+    param_slider(view, "fine width", "fine_width", float, 0.0, 0.9)  # 0: off
     if p.fine_width and p.fine_lambda > 0:
-        param_slider(view, "log10 fine lambda", "fine_lambda", float, -8.0, -1.0, log=True)
+        param_slider(view, "log10 fine lam.", "fine_lambda", float, -8.0, -1.0, log=True)
     param_slider(view, "rim weight", "rim_weight", float, 0.0, 1.0)
     param_slider(view, "log10 lambda", "lam", float, -12.0, -3.0, log=True)
     param_slider(view, "log10 constr. w.", "constraint_weight", float, 1.0, 7.0, log=True)
