@@ -535,7 +535,7 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
     Precomputation
         With ``cache_hit`` True when it came from the cache.
     """
-    from .cache import entry_lock, save_entry
+    from .cache import save_entry
 
     progress = progress if isinstance(progress, Progress) else Progress(progress, STAGES)
     if not cache:
@@ -547,42 +547,42 @@ def precompute_cached(V, F, params, progress=None, density=None, cache=True, sup
     if pre is not None:
         return pre
     skey = shape_key(V, F, params, density, support)
-
-    def read_shape():
-        return _load_stage(skey, folder, "shape_cache_load",
-                           lambda a: ShapeStage.from_arrays(a, V, F, support))
-
     with shared_trees():
-        shape = read_shape()
-        if shape is None:
-            # The shared stages are computed under their entry's lock: a process that finds
-            # another computing one waits and loads it (read again once the lock is held).
-            with entry_lock(skey, folder, poll=lambda: progress.report("volume", 0.0)):
-                shape = read_shape()
-                if shape is None:
-                    shape = precompute_shape(V, F, params, progress, density, support)
-                    save_entry(skey, shape.to_arrays(), folder)
+        shape = _shared_stage(
+            skey, folder, "shape_cache_load", lambda a: ShapeStage.from_arrays(a, V, F, support),
+            lambda: precompute_shape(V, F, params, progress, density, support),
+            poll=lambda: progress.report("volume", 0.0))
         domain = None
         if uses_domain(params.distance):
             progress.report("distances", 0.0)
-            dkey = domain_key(V, F, params, shape.grid, support)
-
-            def read_domain():
-                return _load_stage(dkey, folder, "domain_cache_load",
-                                   lambda a: DomainStage.from_arrays(a, shape.surface))
-
-            domain = read_domain()
-            if domain is None:
-                with entry_lock(dkey, folder, poll=lambda: progress.report("distances", 0.0)):
-                    domain = read_domain()
-                    if domain is None:
-                        domain = precompute_domain(shape, params.distance)
-                        save_entry(dkey, domain.to_arrays(), folder)
+            domain = _shared_stage(
+                domain_key(V, F, params, shape.grid, support), folder, "domain_cache_load",
+                lambda a: DomainStage.from_arrays(a, shape.surface),
+                lambda: precompute_domain(shape, params.distance),
+                poll=lambda: progress.report("distances", 0.0))
         pre = precompute_distances(shape, params, progress, domain)
     t = time.perf_counter()
     save_entry(key, pre.to_arrays(), folder)
     pre.timings["cache_save"] = time.perf_counter() - t
     return pre
+
+
+def _shared_stage(key, folder, label, read, compute, poll=None):
+    """A stage shared by several entries (the shape's, a grid's domain): loaded from the cache
+    entry ``key`` (:func:`_load_stage`), else ``compute()``-d and stored. The computation runs
+    under the entry's lock (:func:`irbf_core.cache.entry_lock`, ``poll`` while waiting), and
+    the entry is read again once the lock is held: a process that finds another computing it
+    waits and loads it."""
+    from .cache import entry_lock, save_entry
+
+    stage = _load_stage(key, folder, label, read)
+    if stage is None:
+        with entry_lock(key, folder, poll=poll):
+            stage = _load_stage(key, folder, label, read)
+            if stage is None:
+                stage = compute()
+                save_entry(key, stage.to_arrays(), folder)
+    return stage
 
 
 def _load_stage(key, folder, label, read):

@@ -23,6 +23,8 @@ from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IR
                        shrink_region, transform_fields, transform_from_fields, write_glb,
                        single_threaded, write_sequence)
 
+from irbf_core.params import INVALIDATES
+
 from . import poses, saving, session, timeline
 from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
 from .frametimes import FrameTimes
@@ -44,9 +46,9 @@ AUTOSAVE_SECONDS = 30.0
 #: Memory that Deformers of warmed methods may take when loaded ahead of a switch (about 1.5 kB
 #: per vertex each with 150 centres: 65 MB on the armadillo).
 PRELOAD_BYTES = 1_000_000_000
-#: Parameters that only change the solve (the rest of IRBFParams needs a precomputation).
-SOLVE_KEYS = ("h", "rim_weight", "lam", "kernel", "rank_tol", "fine_width", "fine_lambda",
-              "weight_power", "constraint_weight", "constraint_mode", "iterations")
+#: Parameters that only change the solve (the rest of IRBFParams needs a precomputation):
+#: read from irbf_core.params.INVALIDATES, so a new parameter needs no second list here.
+SOLVE_KEYS = tuple(name for name, stage in INVALIDATES.items() if stage != "precompute")
 
 
 class EditorModel:
