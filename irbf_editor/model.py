@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -22,8 +22,6 @@ from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IR
                        mirror_region, nudge, part_at, reflect_transform, save_pose_json,
                        shrink_region, transform_fields, transform_from_fields, write_glb,
                        single_threaded, write_sequence)
-
-from irbf_core.params import INVALIDATES
 
 from . import poses, saving, session, timeline
 from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
@@ -46,9 +44,9 @@ AUTOSAVE_SECONDS = 30.0
 #: Memory that Deformers of warmed methods may take when loaded ahead of a switch (about 1.5 kB
 #: per vertex each with 150 centres: 65 MB on the armadillo).
 PRELOAD_BYTES = 1_000_000_000
-#: Parameters that only change the solve (the rest of IRBFParams needs a precomputation):
-#: read from irbf_core.params.INVALIDATES, so a new parameter needs no second list here.
-SOLVE_KEYS = tuple(name for name, stage in INVALIDATES.items() if stage != "precompute")
+#: Parameters that only change the solve: every one but IRBFParams.PRECOMPUTE_KEYS, so a new
+#: parameter needs no second list here.
+SOLVE_KEYS = tuple(f.name for f in fields(IRBFParams) if f.name not in IRBFParams.PRECOMPUTE_KEYS)
 
 
 class EditorModel:
