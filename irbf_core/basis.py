@@ -102,14 +102,38 @@ def _normalized_gaussian(D, hh, out):
             out[i, j] /= total
 
 
-def basis_rbf(D, h, kernel="gaussian", fine_width=0.0, dtype=np.float64):
+def basis_rbf(D, h, kernel="gaussian", fine_width=0.0, dtype=np.float64, fine_centres=None):
     """The RBF block of a basis row from centre distances ``D`` (n, m): :func:`normalized_rbf`
-    at width ``h``, then, when ``fine_width > 0``, the same at ``fine_width * h``; (n, m) or
-    (n, 2 m). Each block sums to one."""
+    at width ``h``, then, when ``fine_width > 0``, the same at ``fine_width * h`` for the
+    centres ``fine_centres`` (s,) (all when None); (n, m) or (n, m + s). The wide block sums
+    to one; the fine one is normalised over every centre before the others are dropped, so
+    each fine function stays as narrow as it is among all of them."""
     wide = normalized_rbf(D, h, dtype=dtype, kernel=kernel)
     if not fine_width:
         return wide
-    return np.hstack([wide, normalized_rbf(D, h * fine_width, dtype=dtype, kernel=kernel)])
+    fine = normalized_rbf(D, h * fine_width, dtype=dtype, kernel=kernel)
+    if fine_centres is not None:
+        fine = fine[:, fine_centres]
+    return np.hstack([wide, fine])
+
+
+def gap_centres(points, D_points, centers, h, ratio):
+    """Centres (s,) int64 beside a gap: for some point within ``h`` of the centre (Euclidean),
+    the way through the interior is longer than the straight one by more than ``ratio * h``,
+    so the two sit on facing sides of a slot, across a thin part's fold, or either side of a
+    joint thinner than the kernel. The margin passes over the grid's error beside the centre
+    (a few voxels). ``points`` (n, 3), their centre distances ``D_points`` (n, m),
+    ``centers`` (m, 3), all in the unit frame."""
+    points = np.asarray(points, dtype=np.float64)
+    centers = np.asarray(centers, dtype=np.float64)
+    near = np.zeros(centers.shape[0], dtype=bool)
+    for s in range(0, points.shape[0], 16384):
+        P = points[s:s + 16384]
+        E = np.sqrt(np.maximum(np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ centers.T
+                               + np.einsum("ij,ij->i", centers, centers)[None, :], 0.0))
+        D = np.asarray(D_points[s:s + 16384], dtype=np.float64)
+        near |= np.any((E < h) & (D - E > ratio * h), axis=0)
+    return np.flatnonzero(near)
 
 
 def fine_coefficient_rows(basis):
@@ -120,8 +144,8 @@ def fine_coefficient_rows(basis):
     K = AFFINE_ROWS + basis.rank
     if not basis.fine_width:
         return np.zeros((0, K))
-    m = basis.directions.shape[0] // 2
-    rows = np.zeros((m, K))
+    m = basis.directions.shape[0] - basis.fine_count
+    rows = np.zeros((basis.fine_count, K))
     rows[:, AFFINE_ROWS:] = basis.directions[m:]
     return rows
 
@@ -238,7 +262,9 @@ class Basis:
         Rows and Jacobian rows of the proxies (:func:`irbf_core.proxy.proxy_rows`), transposed.
     fine_width : float
         Width of the second kernel block over ``h`` (0: one block; :func:`basis_rbf`).
-        ``directions`` then has 2 m rows, the wide block's first.
+        ``directions`` then has m + s rows, the wide block's first.
+    fine_centres : (s,) int64 array or None
+        The centres with a fine function (None: all m of them, with ``fine_width``).
     """
 
     h: float
@@ -251,6 +277,16 @@ class Basis:
     display_codes: QuantizedRows = None
     proxy_T: np.ndarray = None
     fine_width: float = 0.0
+    fine_centres: np.ndarray = None
+
+    @property
+    def fine_count(self):
+        """Number of fine functions (0 without ``fine_width``)."""
+        if not self.fine_width:
+            return 0
+        if self.fine_centres is None:
+            return self.directions.shape[0] // 2
+        return int(self.fine_centres.size)
 
     @property
     def rank(self):
@@ -266,11 +302,13 @@ def exact_rows(pre, basis, P, chunk=65536):
     with shared_trees():  # one build of the surface's trees for every chunk
         for s in range(0, P.shape[0], chunk):
             out[s:s + chunk] = basis_rbf(pre.distance(P[s:s + chunk]), basis.h, basis.kernel,
-                                         basis.fine_width) @ basis.directions
+                                         basis.fine_width,
+                                         fine_centres=basis.fine_centres) @ basis.directions
     return out
 
 
-def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536, fine_width=0.0):
+def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536, fine_width=0.0,
+                fine_gap=0.0):
     """The IRBF rows of a precomputation's structure points and vertices.
 
     Parameters
@@ -285,33 +323,40 @@ def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536, fine_widt
         Points per block of the vertex rows.
     fine_width : float
         A second kernel block at ``fine_width * h`` (0: none; :func:`basis_rbf`).
+    fine_gap : float
+        With ``fine_width``: only centres beside a gap (:func:`gap_centres` at this ratio)
+        carry a fine function; 0: every centre.
 
     Returns
     -------
     Basis
     """
     with shared_trees():  # the proxies' distances and rows ask one surface's trees
-        return _build_basis(pre, h, kernel, rank_tol, chunk, float(fine_width))
+        return _build_basis(pre, h, kernel, rank_tol, chunk, float(fine_width),
+                            float(fine_gap))
 
 
-def _build_basis(pre, h, kernel, rank_tol, chunk, fine_width):
+def _build_basis(pre, h, kernel, rank_tol, chunk, fine_width, fine_gap):
     from .proxy import proxy_rows
     from .rigidity import bending_rows, rest_edges
 
     m = pre.m
     plus, minus = pre.structure_points()
     nb = plus.shape[0]
-
-    def rbf(D):
-        return basis_rbf(D, h, kernel, fine_width)
-
-    phi_plus = rbf(pre.D_plus.reshape(-1, m))
-    phi_minus = rbf(pre.D_minus.reshape(-1, m))
     if pre.proxy is None:
         points, D_points = pre.Vn, pre.D_vertices
     else:
         points = pre.Vn[pre.proxy.ids]
         D_points = pre.distance(points)
+    fine_centres = None
+    if fine_width and fine_gap:
+        fine_centres = gap_centres(points, D_points, pre.centers, h, fine_gap)
+
+    def rbf(D):
+        return basis_rbf(D, h, kernel, fine_width, fine_centres=fine_centres)
+
+    phi_plus = rbf(pre.D_plus.reshape(-1, m))
+    phi_minus = rbf(pre.D_minus.reshape(-1, m))
     n = points.shape[0]
     chunks = [slice(s, min(s + chunk, n)) for s in range(0, n, chunk)]
 
@@ -335,7 +380,8 @@ def _build_basis(pre, h, kernel, rank_tol, chunk, fine_width):
     basis = Basis(h=float(h), kernel=kernel, directions=W,
                   G=(rows_plus - rows_minus).reshape(nb * 3, -1),
                   bending_rows=bending_rows(rows_plus, rows_minus).reshape(nb * 3, -1),
-                  rest_edges=rest_edges(pre.spheres.radii), fine_width=fine_width)
+                  rest_edges=rest_edges(pre.spheres.radii), fine_width=fine_width,
+                  fine_centres=fine_centres)
     if pre.proxy is not None:
         rows = rbf(D_points) @ W
         basis.proxy_T = np.ascontiguousarray(

@@ -54,6 +54,9 @@ def _build_parser():
     pose.add_argument("--fine-width", type=float, default=defaults.fine_width,
                       help="a second kernel at this fraction of h, for parts beside an anchor "
                            "(0: off; 0.5 keeps touching parts apart, docs/parameters.md)")
+    pose.add_argument("--fine-gap", type=float, default=defaults.fine_gap,
+                      help="with --fine-width: only centres beside a gap this deep (fraction of "
+                           f"h) get the second kernel (0: every centre; default {defaults.fine_gap})")
     pose.add_argument("--iterations", type=int, default=POSE_ITERATIONS,
                       help=f"local/global iterations (default {POSE_ITERATIONS})")
     pose.add_argument("--constraints", default=defaults.constraint_mode, choices=["auto", "soft", "hard"])
@@ -83,6 +86,8 @@ def _add_animate_parser(sub, defaults):
     anim.add_argument("--centers", type=int, default=defaults.n_centers, help="number of IRBF centres")
     anim.add_argument("--fine-width", type=float, default=defaults.fine_width,
                       help="a second kernel at this fraction of h (0: off; docs/parameters.md)")
+    anim.add_argument("--fine-gap", type=float, default=defaults.fine_gap,
+                      help="with --fine-width: only centres beside a gap this deep (fraction of h)")
     anim.add_argument("--report", help="write a JSON report of frames, iterations and timings here")
     anim.add_argument("-o", "--output", required=True,
                       help="OUT.glb (morph targets), or a numbered pattern such as OUT_%%04d.obj")
@@ -112,7 +117,8 @@ def cmd_animate(args):
     V, F = load_mesh(args.mesh)
     timings["load"] = time.perf_counter() - t
     handles, animation = load_keys_json(args.keys, V)
-    params = IRBFParams(distance=args.distance, n_centers=args.centers, fine_width=args.fine_width)
+    params = IRBFParams(distance=args.distance, n_centers=args.centers, fine_width=args.fine_width,
+                        fine_gap=args.fine_gap)
     progress = None if args.quiet else _progress_printer(sys.stderr)
     t = time.perf_counter()
     deformer = Deformer(V, F, params, progress=progress, cache=not args.no_cache)
@@ -195,7 +201,8 @@ def cmd_pose(args):
     if args.iterations < 0:
         raise IRBFError(f"--iterations must be >= 0 (got {args.iterations})")
     params = IRBFParams(distance=args.distance, n_centers=args.centers,
-                        constraint_mode=args.constraints, fine_width=args.fine_width)
+                        constraint_mode=args.constraints, fine_width=args.fine_width,
+                        fine_gap=args.fine_gap)
     progress = None if args.quiet else _progress_printer(sys.stderr)
     t = time.perf_counter()
     deformer = deformer_for(obj, params, progress=progress, cache=not args.no_cache)

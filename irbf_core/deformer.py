@@ -109,7 +109,8 @@ class Deformer:
         p = self.params
         first = STAGES.index(stage)
         if first <= STAGES.index("basis"):
-            self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol, fine_width=p.fine_width)
+            self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol, fine_width=p.fine_width,
+                                     fine_gap=p.fine_gap)
             self._last_rows = None  # constrained ids, their rows and B^T B (this basis)
         if first <= STAGES.index("weights"):
             self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
@@ -225,7 +226,8 @@ class Deformer:
 
     @property
     def rbf_directions(self):
-        """``W`` (m, r), (2 m, r) with ``fine_width``: the paper's coefficients are ``a = W z``."""
+        """``W`` (m, r), (m + s, r) with ``fine_width`` (s fine functions): the paper's
+        coefficients are ``a = W z``."""
         return self.basis.directions
 
     @property
@@ -252,7 +254,7 @@ class Deformer:
 
     def rbf_coefficients(self):
         """The paper's coefficients ``a_j`` (m, 3) of the current map (``a = W z``); (2 m, 3),
-        the wide block's first, with ``fine_width``."""
+        (m + s, 3), the wide block's first, with ``fine_width``."""
         return self.rbf_directions @ self.X[AFFINE_ROWS:]
 
     # ----------------------------------------------------------------- parameters

@@ -29,7 +29,7 @@ INVALIDATES = {
     "min_sphere_radius": "precompute", "max_spheres": "precompute", "min_spheres": "precompute",
     "sphere_coverage": "precompute", "seed": "precompute",
     "proxy_threshold": "precompute", "proxy_size": "precompute",
-    "kernel": "basis", "h": "basis", "rank_tol": "basis", "fine_width": "basis",
+    "kernel": "basis", "h": "basis", "rank_tol": "basis", "fine_width": "basis", "fine_gap": "basis",
     "rim_weight": "weights", "weight_power": "weights",
     "lam": "solver", "fine_lambda": "solver", "constraint_weight": "solver", "constraint_mode": "solver",
     "iterations": "nothing",
@@ -78,6 +78,7 @@ class IRBFParams:
     rank_tol: float = 1e-5
     fine_width: float = 0.0
     fine_lambda: float = 1e-4
+    fine_gap: float = 0.25
     weight_power: float = 1.0
     constraint_weight: float = 1e4
     constraint_mode: str = "auto"
@@ -118,6 +119,8 @@ class IRBFParams:
             raise IRBFError(f"fine_width must be in [0, 1) (0: one kernel width; got {self.fine_width})")
         if not (np.isfinite(self.fine_lambda) and self.fine_lambda >= 0):
             raise IRBFError(f"fine_lambda must be >= 0 (got {self.fine_lambda})")
+        if not (np.isfinite(self.fine_gap) and self.fine_gap >= 0):
+            raise IRBFError(f"fine_gap must be >= 0 (0: a fine function at every centre; got {self.fine_gap})")
         if self.min_spheres < 0:
             raise IRBFError(f"min_spheres must be >= 0 (got {self.min_spheres})")
         if self.iterations < 0:

@@ -423,6 +423,8 @@ def parameters_section(view):
     param_slider(view, "max overlap", "max_overlap", float, 0.0, 0.9)
     param_slider(view, "h", "h", float, 0.02, 0.5)
     param_slider(view, "fine width", "fine_width", float, 0.0, 0.9)  # 0: off
+    if p.fine_width:
+        param_slider(view, "fine gap", "fine_gap", float, 0.0, 1.0)  # 0: every centre
     if p.fine_width and p.fine_lambda > 0:
         param_slider(view, "log10 fine lam.", "fine_lambda", float, -8.0, -1.0, log=True)
     param_slider(view, "rim weight", "rim_weight", float, 0.0, 1.0)

@@ -100,8 +100,11 @@ def document_from_dict(data, V, where):
     """A Document and the sphere scales still to apply (list of {"index", "scale"}) from a
     session JSON object; raises IRBFError naming ``where`` on bad content."""
     n = V.shape[0]
+    saved = dict(data.get("params", {}))
+    if saved.get("fine_width") and "fine_gap" not in saved:
+        saved["fine_gap"] = 0.0  # saved before fine_gap: a fine function at every centre
     try:
-        params = IRBFParams.from_dict(data.get("params", {}))
+        params = IRBFParams.from_dict(saved)
     except TypeError as exc:
         raise IRBFError(f"{where}: bad parameters ({exc})") from None
     except IRBFError as exc:

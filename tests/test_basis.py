@@ -62,8 +62,8 @@ def test_a_two_scale_deformer_moves_rigidly_and_penalises_its_fine_block():
     with pytest.raises(IRBFError, match="fine_width"):
         IRBFParams(fine_width=1.5).check()
     V, F = u_shape()
-    d = Deformer(V, F, IRBFParams(n_centers=30, grid_resolution=32, fine_width=0.5))
-    assert d.rbf_directions.shape[0] == 60 and d.rank > 29
+    d = Deformer(V, F, IRBFParams(n_centers=30, grid_resolution=32, fine_width=0.5, fine_gap=0.0))
+    assert d.rbf_directions.shape[0] == 60 and d.rank > 29 and d.basis.fine_count == 30
     rows = fine_coefficient_rows(d.basis)
     assert rows.shape == (30, 4 + d.rank)
     # the penalty rows read the fine block of the coefficients a = W z
@@ -80,3 +80,53 @@ def test_a_two_scale_deformer_moves_rigidly_and_penalises_its_fine_block():
     d.solve(60)
     size = np.linalg.norm(V.max(0) - V.min(0))
     assert np.abs(d.vertices() - (V @ T[:3, :3].T + T[:3, 3])).max() < 1e-3 * size
+
+
+def test_a_fine_block_on_some_centres_is_those_columns_of_the_whole_one():
+    rng = np.random.default_rng(5)
+    C, P = rng.normal(size=(12, 3)), rng.normal(size=(40, 3))
+    D = np.linalg.norm(P[:, None] - C[None], axis=2)
+    some = np.array([1, 4, 9])
+    part = basis_rbf(D, 0.3, fine_width=0.5, fine_centres=some)
+    assert part.shape == (40, 15)
+    assert np.allclose(part[:, 12:], basis_rbf(D, 0.3, fine_width=0.5)[:, 12 + some])
+    assert basis_rbf(D, 0.3, fine_width=0.5, fine_centres=some[:0]).shape == (40, 12)
+
+
+def test_fine_functions_go_to_centres_beside_the_slot_and_nowhere_without_one():
+    # The U's prongs face each other across the slot: through the interior, a point across is
+    # down one prong and up the other. Centres there get a fine function, on both prongs; the
+    # straight distances of Euclidean see no gap, and neither does a capsule's interior.
+    import trimesh
+
+    from irbf_core import Deformer, IRBFParams
+    from irbf_core.basis import gap_centres
+    from irbf_core.shapes import u_shape
+
+    V, F = u_shape()
+    d = Deformer(V, F, IRBFParams(distance="fmm", n_centers=40, grid_resolution=48, fine_width=0.5))
+    pre, h = d.pre, d.params.h
+    chosen = gap_centres(pre.Vn, pre.D_vertices, pre.centers, h, d.params.fine_gap)
+    assert np.array_equal(chosen, d.basis.fine_centres) and 0 < chosen.size < pre.m
+    x, _, z = d.frame.from_unit(pre.centers)[chosen].T
+    walls = (z > 0.35) & (np.abs(np.abs(x) - 0.2) < 0.01)  # the prongs' faces across the slot
+    assert np.any(walls & (x < 0)) and np.any(walls & (x > 0))
+    # each chosen centre sees a point within h that is more than fine_gap h farther inside
+    E = np.linalg.norm(pre.Vn[:, None] - pre.centers[None, chosen], axis=2)
+    detour = np.where(E < h, pre.D_vertices[:, chosen] - E, 0.0).max(axis=0)
+    assert np.all(detour > d.params.fine_gap * h)
+    assert d.rbf_directions.shape[0] == pre.m + chosen.size
+    straight = Deformer(V, F, IRBFParams(n_centers=40, fine_width=0.5))
+    assert straight.basis.fine_count == 0
+    m = trimesh.creation.capsule(height=1.5, radius=0.4, count=(16, 16))
+    round_ = Deformer(np.asarray(m.vertices), np.asarray(m.faces),
+                      IRBFParams(distance="fmm", n_centers=40, grid_resolution=48, fine_width=0.5))
+    assert round_.basis.fine_count == 0
+
+
+def test_a_negative_fine_gap_is_refused():
+    from irbf_core import IRBFParams
+    from irbf_core.errors import IRBFError
+
+    with pytest.raises(IRBFError, match="fine_gap"):
+        IRBFParams(fine_gap=-0.1).check()

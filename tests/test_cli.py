@@ -65,15 +65,19 @@ def test_pose_fine_width_is_used_and_checked(capsule_files, tmp_path, capsys):
     mesh, pose, V, F, bottom, top = capsule_files
     out, report = tmp_path / "posed.obj", tmp_path / "report.json"
     assert main(["pose", str(mesh), "--handles", str(pose), "--centers", "40", "--fine-width", "0.5",
-                 "--report", str(report), "-o", str(out), "--quiet"]) == 0
+                 "--fine-gap", "0.4", "--report", str(report), "-o", str(out), "--quiet"]) == 0
     r = json.loads(report.read_text())
-    assert r["params"]["fine_width"] == 0.5
+    assert r["params"]["fine_width"] == 0.5 and r["params"]["fine_gap"] == 0.4
     U, _ = load_mesh(out)
     assert np.allclose(U[top], V[top] + [0.4, 0, 0], atol=0.005 * np.linalg.norm(np.ptp(V, 0)))
     assert main(["pose", str(mesh), "--handles", str(pose), "--fine-width", "1.5",
                  "-o", str(tmp_path / "bad.obj"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "fine_width" in err[0]
+    assert main(["pose", str(mesh), "--handles", str(pose), "--fine-width", "0.5", "--fine-gap", "-1",
+                 "-o", str(tmp_path / "bad.obj"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fine_gap" in err[0]
     assert not (tmp_path / "bad.obj").exists()
 
 

@@ -194,12 +194,14 @@ def test_rim_weight_is_a_solve_setting_with_undo(model):
 
 
 def test_fine_width_rebuilds_the_basis_without_a_precomputation_and_undoes(model):
-    # The fine width slider: a second kernel block (twice the coefficient columns), the pose's
-    # handles still met, and undo goes back to the one-width basis.
+    # The fine width slider with fine gap 0: a second kernel block at every centre (twice the
+    # coefficient columns), the pose's handles still met, and undo goes back to the one-width
+    # basis.
     k = pose(model)
     tip = model.handles[k].vertices
     target = model.posed[tip].copy()
     pre, columns = model.deformer.pre, model.deformer.rbf_directions.shape[0]
+    model.set_param("fine_gap", 0.0)
     model.set_param("fine_width", 0.5)
     model.settle()
     assert model.deformer.pre is pre

@@ -74,6 +74,24 @@ def test_version_1_sessions_still_load(fork, tmp_path):
     assert doc.next_uid == 2 and doc.keys == [] and doc.symmetry is None
 
 
+def test_a_fine_width_saved_before_the_gap_rule_keeps_a_fine_function_at_every_centre(fork, tmp_path):
+    # Sessions written before fine_gap existed had the fine block at every centre: they load
+    # with fine_gap 0, so the pose they saved is the pose they show. New sessions keep theirs.
+    path, V, F = fork
+    data = session.document_to_dict(full_document(V), path, V, F)
+    data["params"] = {k: v for k, v in data["params"].items() if k != "fine_gap"}
+    data["params"]["fine_width"] = 0.5
+    f = tmp_path / "older.json"
+    f.write_text(json.dumps(data))
+    assert session.read_session(f)[3].params.fine_gap == 0.0
+    data["params"]["fine_gap"] = 0.4
+    f.write_text(json.dumps(data))
+    assert session.read_session(f)[3].params.fine_gap == 0.4
+    del data["params"]["fine_gap"], data["params"]["fine_width"]
+    f.write_text(json.dumps(data))
+    assert session.read_session(f)[3].params.fine_gap == IRBFParams().fine_gap
+
+
 @pytest.mark.parametrize("change, message", [
     (lambda d: d["handles"][0].update(vertices=[10 ** 7]), "out of range"),
     (lambda d: d["keys"].append({"time": "soon"}), "key 2"),

@@ -39,10 +39,19 @@ def test_euclidean_distances_drag_the_other_part_along(seed):
     assert leak(seed, "euclidean") > 0.3
 
 
+#: Eight members with the fine kernel (``fine_width = 0.5`` beside gaps): every kind, straight
+#: and bent, slots of 0.57-1.92 voxels. Measured FMM / Heat leaks (2026-12-25): bridges 0 and
+#: 26 1.3 / 0.9% and 2.1 / 1.9%, jaws 1 and 9 1.1 / 1.0% and 1.2 / 1.4%, fingers 4 and 17
+#: 1.5 / 2.0% and 1.9 / 2.1%, forks 14 and 23 0.7 / 0.9% and 1.8 / 1.9%. Of all 30 members, 16
+#: meet 3% under both; the others (most bridges, and fingers 12 and 25) are in
+#: docs/parameters.md.
+FINE_MEMBERS = [0, 26, 1, 9, 4, 17, 14, 23]
+
+
 @pytest.mark.parametrize("method", ["fmm", "heat"])
-def test_a_fine_kernel_keeps_bridged_bars_apart(method):
-    # Member 0: two bars joined by a bridge (slot 0.76 voxel), the bridge anchored. One kernel
-    # width swings the free bar round the anchored bridge as a lever (FMM 19.2%, Heat 9.5%); a
-    # second kernel at half the width lets the rotation change within the bridge (1.8% and
-    # 2.0%, 2026-12-25).
-    assert leak(0, method, fine_width=0.5, rank_tol=1e-4) <= 0.03
+@pytest.mark.parametrize("seed", FINE_MEMBERS)
+def test_a_fine_kernel_beside_the_gaps_keeps_the_parts_apart(seed, method):
+    # Member 0, two bars joined by an anchored bridge, is the lever case: one kernel width
+    # swings the free bar round the bridge (FMM 19.2%, Heat 9.5%); the fine kernel lets the
+    # rotation change within the bridge.
+    assert leak(seed, method, fine_width=0.5) <= 0.03
