@@ -25,7 +25,7 @@ import numpy as np
 
 from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, fine_coefficient_rows,
                     identity_coefficients, normalized_rbf)
-from .display import _accumulate_shares, quantize_rows, quantized_positions
+from .display import PathChooser, _accumulate_shares, quantize_rows, quantized_positions
 from .errors import IRBFError
 from .handles import check_handles
 from .mesh_io import validate_mesh
@@ -111,6 +111,7 @@ class Deformer:
         if first <= STAGES.index("basis"):
             self.basis = build_basis(self.pre, p.h, p.kernel, p.rank_tol, fine_width=p.fine_width,
                                      fine_gap=p.fine_gap)
+            self._display_paths = PathChooser()  # its times are of these rows' size
             self._last_rows = None  # constrained ids, their rows and B^T B (this basis)
         if first <= STAGES.index("weights"):
             self.weights, bending = octahedron_weights(self.spheres.radii, p.weight_power, p.rim_weight)
@@ -426,7 +427,7 @@ class Deformer:
             with single_threaded():
                 if precise:
                     return (X.T.astype(np.float32) @ self.basis.display_T).T
-                return quantized_positions(self.basis.display_codes, X)
+                return quantized_positions(self.basis.display_codes, X, self._display_paths)
         if self._Vn32 is None:
             self._Vn32 = self.Vn.astype(np.float32)
         # The frame change is in X; the proxies' offsets stay in the unit frame, which is

@@ -13,6 +13,8 @@ the posed shape use the float32 rows.
 """
 from __future__ import annotations
 
+import time
+from collections import deque
 from dataclasses import dataclass
 
 import numba
@@ -22,14 +24,52 @@ from .threads import numba_on_every_core, parallel_calls_are_safe
 
 #: Largest magnitude of the int16 codes.
 CODE_MAX = 32767
-#: Codes from this size up are read by every core, each core a contiguous share of the
-#: vertices (its share of the output then stays in its own cache). One thread against every
-#: core, 135 rows (docs/changelog.md, 2026-12-18), idle / beside one busy process: 86k vertices
-#: 11.1 -> 4.3 / 10.5 -> 11.0 ms, 173k 23.9 -> 9.2 / 22.8 -> 23.4 ms (its worst 38 -> 28 ms):
-#: a second core halves the time when it is free and costs about 5% when it is not. At 43k
-#: (11.7 MB) the busy case was 4.6 -> 7.9 ms, where waiting for the busy core costs more than
-#: the work it takes.
+#: Codes from this size up may be read by every core, each core a contiguous share of the
+#: vertices (its share of the output then stays in its own cache), when :class:`PathChooser`
+#: measures that faster. Whether it is depends on the other core, not on the size alone
+#: (docs/changelog.md, 2026-12-25; one pass over random codes, median / 90th percentile):
+#: idle, 12 MB 0.66 / 0.91 ms on one core against 0.33 / 0.43 on two, 21 MB 2.11 / 2.39
+#: against 0.91 / 1.15; beside one busy process 0.83 / 1.29 against 0.68 / 8.06 and 1.86 / 2.27
+#: against 1.06 / 5.03, where the second core's share waits for the busy one's time slice.
+#: Below this size the hand-off costs what it saves: inside a frame, whose solve leaves the
+#: second core's thread asleep, the armadillo's 12 MB took 0.85-0.87 ms on either path idle,
+#: and the probes of the slower one raised the worst frame from 4.3-7.4 ms to 6.7-14.9 ms.
 PARALLEL_CODE_BYTES = 20_000_000
+
+
+class PathChooser:
+    """Serial or parallel for a pass repeated every frame, by the recent times of each: the
+    path whose last ``window`` times have the lower mean (so a pass that sometimes waits for a
+    busy core counts its waits). Every ``probe_every``-th call takes the other path, and while
+    such probes come out faster than the preferred path's mean, the next call probes again:
+    a change of the machine's load turns the choice within a few frames. Until each path has
+    ``warmup`` times, they alternate.
+    """
+
+    def __init__(self, window=8, probe_every=32, warmup=3):
+        self.times = {False: deque(maxlen=window), True: deque(maxlen=window)}
+        self.probe_every, self.warmup = int(probe_every), int(warmup)
+        self.calls = 0
+        self._preferred = self._probing = None
+        self._follow = False
+
+    def parallel(self):
+        """Whether the next call should take the parallel path."""
+        self.calls += 1
+        serial, parallel = self.times[False], self.times[True]
+        if len(serial) < self.warmup or len(parallel) < self.warmup:
+            self._preferred = self._probing = None
+            return len(parallel) < len(serial)
+        self._preferred = bool(np.mean(parallel) < np.mean(serial))
+        self._probing = self._follow or self.calls % self.probe_every == 0
+        return self._preferred != self._probing
+
+    def record(self, parallel, seconds):
+        """The time of the call just made on ``parallel``."""
+        preferred = self.times[bool(self._preferred)]
+        self._follow = bool(self._probing and self._preferred is not None
+                            and parallel != self._preferred and seconds < np.mean(preferred))
+        self.times[bool(parallel)].append(float(seconds))
 
 
 @dataclass
@@ -69,23 +109,32 @@ def quantize_rows(display_T, affine_rows=4):
                          codes=codes, scale=scale)
 
 
-def quantized_positions(rows, X):
+def quantized_positions(rows, X, paths=None):
     """Positions (n, 3) float32 of every vertex for coefficients X (K, 3) (affine rows first).
 
     Parameters
     ----------
     rows : QuantizedRows
     X : (K, 3) float array
+    paths : PathChooser or None
+        Kept by the caller across frames: from :data:`PARALLEL_CODE_BYTES` up it picks one core
+        or every core by their measured times. None reads the rows on one core.
     """
     X = np.asarray(X, dtype=np.float64)
     k = rows.affine.shape[0]
     out = X[:k].T.astype(np.float32) @ rows.affine  # (3, n)
     coefficients = (X[k:] * rows.scale[:, None]).astype(np.float32)
-    if rows.codes.nbytes >= PARALLEL_CODE_BYTES and parallel_calls_are_safe():
+    choose = (paths is not None and rows.codes.nbytes >= PARALLEL_CODE_BYTES
+              and parallel_calls_are_safe())
+    parallel = choose and paths.parallel()
+    t = time.perf_counter()
+    if parallel:
         with numba_on_every_core():
             _accumulate_shares(rows.codes, coefficients, out, numba.get_num_threads())
     else:
         _accumulate(rows.codes, coefficients, out)
+    if choose:
+        paths.record(parallel, time.perf_counter() - t)
     return out.T
 
 

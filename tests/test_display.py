@@ -99,13 +99,49 @@ def test_large_rows_are_read_by_every_core_with_the_same_result(monkeypatch):
     from irbf_core import single_threaded
 
     monkeypatch.setattr(display, "parallel_calls_are_safe", lambda: True)
+    paths = display.PathChooser()
     with single_threaded():  # inside a frame's limits, the large display still gets the cores
-        shared = quantized_positions(q, X)
+        serial, shared = quantized_positions(q, X, paths), quantized_positions(q, X, paths)
         assert numba.get_num_threads() == 1  # and the frame's limit is back after it
     assert threads == [(numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)]
-    assert np.array_equal(shared, one_pass)
-    # Under a threading layer that cannot take two Python threads' kernels at once, the rows
-    # are read by the one-pass kernel instead.
+    assert np.array_equal(shared, one_pass) and np.array_equal(serial, one_pass)
+    assert len(paths.times[False]) == 1 and len(paths.times[True]) == 1
+    # Under a threading layer that cannot take two Python threads' kernels at once, or with
+    # no chooser, the rows are read by the one-pass kernel.
     threads.clear()
-    monkeypatch.setattr(display, "parallel_calls_are_safe", lambda: False)
     assert np.array_equal(quantized_positions(q, X), one_pass) and threads == []
+    monkeypatch.setattr(display, "parallel_calls_are_safe", lambda: False)
+    assert np.array_equal(quantized_positions(q, X, paths), one_pass) and threads == []
+
+
+def test_the_display_takes_the_path_measured_faster_and_follows_a_change_of_load():
+    from irbf_core.display import PathChooser
+
+    paths = PathChooser(window=8, probe_every=16, warmup=3)
+    cost = {False: 1.0, True: 3.0}  # the parallel pass waits for a busy core
+
+    def frames(n):
+        taken = []
+        for _ in range(n):
+            parallel = paths.parallel()
+            paths.record(parallel, cost[parallel])
+            taken.append(parallel)
+        return np.array(taken)
+
+    first = frames(6)
+    assert first.sum() == 3  # both measured before either is trusted
+    taken = frames(64)
+    assert taken.sum() == 4  # the slower path only as a probe, every 16th call
+    cost[True] = 0.4  # the other core is free again
+    taken = frames(64)
+    assert taken[:17].sum() >= 6  # a faster probe is followed by more: it turns within frames
+    assert taken[-32:].sum() == 30  # the serial pass only as a probe now
+    # A pass that is fast half the time and stalls the other half keeps the steady one.
+    stalls = iter([0.5, 6.0] * 200)
+    cost[False] = 1.0
+    taken = []
+    for _ in range(200):
+        parallel = paths.parallel()
+        paths.record(parallel, next(stalls) if parallel else 1.0)
+        taken.append(parallel)
+    assert sum(taken[-100:]) <= 15
