@@ -117,22 +117,22 @@ def basis_rbf(D, h, kernel="gaussian", fine_width=0.0, dtype=np.float64, fine_ce
     return np.hstack([wide, fine])
 
 
-def gap_centres(points, D_points, centers, h, ratio):
+def gap_centres(points, D_points, centers, h, gap, chunk=16384):
     """Centres (s,) int64 beside a gap: for some point within ``h`` of the centre (Euclidean),
-    the way through the interior is longer than the straight one by more than ``ratio * h``,
+    the way through the interior is longer than the straight one by more than ``gap * h``,
     so the two sit on facing sides of a slot, across a thin part's fold, or either side of a
     joint thinner than the kernel. The margin passes over the grid's error beside the centre
     (a few voxels). ``points`` (n, 3), their centre distances ``D_points`` (n, m),
-    ``centers`` (m, 3), all in the unit frame."""
+    ``centers`` (m, 3), all in the unit frame; ``chunk`` points at a time."""
     points = np.asarray(points, dtype=np.float64)
     centers = np.asarray(centers, dtype=np.float64)
+    c2 = np.einsum("ij,ij->i", centers, centers)[None, :]
     near = np.zeros(centers.shape[0], dtype=bool)
-    for s in range(0, points.shape[0], 16384):
-        P = points[s:s + 16384]
-        E = np.sqrt(np.maximum(np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ centers.T
-                               + np.einsum("ij,ij->i", centers, centers)[None, :], 0.0))
-        D = np.asarray(D_points[s:s + 16384], dtype=np.float64)
-        near |= np.any((E < h) & (D - E > ratio * h), axis=0)
+    for s in range(0, points.shape[0], chunk):
+        P = points[s:s + chunk]
+        E = np.sqrt(np.maximum(np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ centers.T + c2, 0.0))
+        D = np.asarray(D_points[s:s + chunk], dtype=np.float64)
+        near |= np.any((E < h) & (D - E > gap * h), axis=0)
     return np.flatnonzero(near)
 
 
@@ -324,8 +324,8 @@ def build_basis(pre, h, kernel="gaussian", rank_tol=1e-5, chunk=65536, fine_widt
     fine_width : float
         A second kernel block at ``fine_width * h`` (0: none; :func:`basis_rbf`).
     fine_gap : float
-        With ``fine_width``: only centres beside a gap (:func:`gap_centres` at this ratio)
-        carry a fine function; 0: every centre.
+        With ``fine_width``: only centres beside a gap this deep, in units of ``h``
+        (:func:`gap_centres`), carry a fine function; 0: every centre.
 
     Returns
     -------
