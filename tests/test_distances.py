@@ -175,14 +175,9 @@ def test_no_vertex_of_one_prong_is_bridged_to_the_other(method, resolution):
     assert np.min(d / through_the_body) >= 0.8
 
 
-@pytest.mark.parametrize("method", ["fmm", "heat"])
-@pytest.mark.parametrize("seed", [3])
-def test_no_vertex_at_a_slot_is_bridged(method, seed):
-    # Family member 3: two bent bars joined by a bridge, slots of 0.7 voxel, turned off the
-    # grid axes. At the slot's open end a corner vertex's cell can have no corner it reaches
-    # inside the shape (every corner holds its nearest usable voxel's values, from either bar):
-    # such vertices took 8% of the path through the bridge. (Members 0 and 25 still have a
-    # vertex at 0.69 and 0.25 of it.)
+def slot_ratio(method, seed):
+    """The least ratio, over the moved part's vertices (every 7th) and the other part's above
+    the joint, of the interior distance to the way down to the joint and up again."""
     V, F, info = touching_parts(seed)
     frame, Vn, grid = unit(V, F)
     P = info["profile"]
@@ -194,7 +189,34 @@ def test_no_vertex_at_a_slot_is_bridged(method, seed):
     # Any path between the parts runs down to the joint and up again; a bend shortens the
     # inner side's length by at most a fifth.
     through_the_joint = (P[centres, 2][None, :] - top) + (P[other, 2][:, None] - top)
-    assert np.min(d / through_the_joint) >= 0.75
+    return np.min(d / through_the_joint)
+
+
+@pytest.mark.parametrize("method", ["fmm", "heat"])
+@pytest.mark.parametrize("seed", [3])
+def test_no_vertex_at_a_slot_is_bridged(method, seed):
+    # Family member 3: two bent bars joined by a bridge, slots of 0.7 voxel, turned off the
+    # grid axes. At the slot's open end a corner vertex's cell can have no corner it reaches
+    # inside the shape (every corner holds its nearest usable voxel's values, from either bar):
+    # such vertices took 8% of the path through the bridge. (Members 0 and 25 still have a
+    # vertex at 0.69 and 0.25 of it.)
+    assert slot_ratio(method, seed) >= 0.75
+
+
+def test_mvc_keeps_a_forks_slot():
+    # Family member 14, a fork with a 0.9-voxel slot. Decimated to 2,000 faces its surface
+    # closes the slot, and mean value interpolation on it took 0.2-0.3 of the way round
+    # (a leak of 69%); the reduced boundary is refined until it keeps the gap.
+    from irbf_core.distances.mvc import CLOSED_GAP_FRACTION, closed_gap_fraction, reduced_boundary
+    from irbf_core.shapes import decimate
+
+    V, F, _ = touching_parts(14)
+    frame, Vn, grid = unit(V, F)
+    U, G = decimate(Vn, F, 2000, closed=True)
+    assert closed_gap_fraction(Vn, F, U, G, grid.spacing) > CLOSED_GAP_FRACTION
+    BV, BF = reduced_boundary(Vn, F, grid, 2000)
+    assert BF.shape[0] > 2000 and closed_gap_fraction(Vn, F, BV, BF, grid.spacing) <= CLOSED_GAP_FRACTION
+    assert slot_ratio("mvc", 14) >= 0.75
 
 
 def lifted_other_tip(V, F, distance, **params):

@@ -1,9 +1,10 @@
 """Interior distance from barycentric coordinates (Rustamov, Lipman & Funkhouser 2009).
 
 1. A reduced boundary: the shape's own surface, decimated to about ``boundary_faces``
-   triangles, when it is closed and decimation keeps it closed with every part; otherwise the
-   surface of the (slit-aware) voxel interior by marching cubes, decimated. Either is closed,
-   which mean value coordinates need.
+   triangles (twice as many where that closes a gap between parts), when it is closed and
+   decimation keeps it closed with every part; otherwise the surface of the (slit-aware)
+   voxel interior by marching cubes, decimated. Either is closed, which mean value
+   coordinates need.
 2. A boundary distance between its vertices: shortest paths in the visibility graph (two
    vertices are joined when the segment between them stays inside), i.e. interior geodesics
    restricted to the boundary.
@@ -207,24 +208,60 @@ def _closed_manifold(V, F):
     return bool(igl.is_edge_manifold(np.ascontiguousarray(F, dtype=np.int64))[0])
 
 
+#: A decimated boundary closes a gap (a slot, a fold) when this fraction of the surface's
+#: samples have a point a quarter voxel outside the surface that the decimation covers while
+#: the surface is met again within two voxels beyond it (:func:`closed_gap_fraction`).
+#: Measured at 2,000 faces (2026-12-25): the family's forks 1.6-3.4%, the armadillo 0.12%, the
+#: bunny 0.005%, Homer and the family's first bridge 0.
+CLOSED_GAP_FRACTION = 0.0025
+#: How far a boundary that closes gaps is refined: at most this many times the faces asked.
+#: Twice the faces take a fork's MVC leak from 68.9% to 3.1%; the visibility graph's cost grows
+#: with the square of the vertices.
+MAX_REFINEMENT = 2
+
+
+def closed_gap_fraction(V, F, U, G, spacing, count=20000, seed=1):
+    """The fraction of area samples of (V, F) whose point a quarter of ``spacing`` off the
+    surface, on its outside, is inside the closed surface (U, G) although (V, F) is met again
+    within two ``spacing`` beyond it: (U, G) fills a gap of (V, F)."""
+    from ..spheres import surface_samples
+    from ..surface_queries import first_hits, winding_numbers
+
+    P, N = surface_samples(V, F, count, seed)
+    Q = np.vstack([P + 0.25 * spacing * N, P - 0.25 * spacing * N])
+    directions = np.vstack([N, -N])
+    outside = np.abs(winding_numbers(V, F, Q)) < 0.5
+    covered = np.flatnonzero(outside & (np.abs(winding_numbers(U, G, Q)) > 0.5))
+    face, t = first_hits(V, F, Q[covered], 2.0 * spacing * directions[covered])
+    return float(np.sum((face >= 0) & (t <= 1.0)) / max(int(outside.sum()), 1))
+
+
 def reduced_boundary(V, F, grid, boundary_faces):
     """A closed surface (BV, BF) of about ``boundary_faces`` triangles standing for (V, F):
     the surface itself decimated, when it is closed and stays closed with all its parts;
-    otherwise the surface of the slit-aware voxel interior of ``grid``, decimated."""
+    otherwise the surface of the slit-aware voxel interior of ``grid``, decimated. A
+    decimation that closes the surface's gaps (:data:`CLOSED_GAP_FRACTION`) is redone with
+    twice the faces, up to :data:`MAX_REFINEMENT` times the faces asked."""
     from ..shapes import decimate
 
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
     if _closed_manifold(V, F):
-        if F.shape[0] <= boundary_faces:
-            return V, F
-        try:
-            U, G = decimate(V, F, boundary_faces, closed=True)
+        faces = int(boundary_faces)
+        while True:
+            if F.shape[0] <= faces:
+                return V, F
+            try:
+                U, G = decimate(V, F, faces, closed=True)
+            except Exception:  # decimation refuses some inputs: fall back to the voxel boundary
+                break
             parts = lambda n, T: int(connected_parts(n, T)[np.unique(T)].max()) + 1  # noqa: E731
-            if boundary_edge_count(G) == 0 and parts(U.shape[0], G) == parts(V.shape[0], F):
+            if boundary_edge_count(G) != 0 or parts(U.shape[0], G) != parts(V.shape[0], F):
+                break
+            if (faces >= MAX_REFINEMENT * boundary_faces
+                    or closed_gap_fraction(V, F, U, G, grid.spacing) <= CLOSED_GAP_FRACTION):
                 return U, G
-        except Exception:  # decimation refuses some inputs: fall back to the voxel boundary
-            pass
+            faces *= 2
     return voxel_boundary(make_domain(grid, V, F), boundary_faces)
 
 
