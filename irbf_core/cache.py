@@ -22,7 +22,7 @@ from .mesh_io import atomic_write, mesh_hash
 from .version import __version__
 
 #: Bump when the cached arrays change meaning; old entries then stop matching.
-CACHE_VERSION = 15
+CACHE_VERSION = 16
 
 
 def cache_dir():
