@@ -24,6 +24,7 @@ import numba
 import numpy as np
 
 from .display import QuantizedRows, quantize_rows
+from .distances.euclidean import pairwise_distances
 from .errors import IRBFError
 from .surface_queries import shared_trees
 
@@ -124,13 +125,9 @@ def gap_centres(points, D_points, centers, h, gap, chunk=16384):
     joint thinner than the kernel. The margin passes over the grid's error beside the centre
     (a few voxels). ``points`` (n, 3), their centre distances ``D_points`` (n, m),
     ``centers`` (m, 3), all in the unit frame; ``chunk`` points at a time."""
-    points = np.asarray(points, dtype=np.float64)
-    centers = np.asarray(centers, dtype=np.float64)
-    c2 = np.einsum("ij,ij->i", centers, centers)[None, :]
-    near = np.zeros(centers.shape[0], dtype=bool)
-    for s in range(0, points.shape[0], chunk):
-        P = points[s:s + chunk]
-        E = np.sqrt(np.maximum(np.einsum("ij,ij->i", P, P)[:, None] - 2.0 * P @ centers.T + c2, 0.0))
+    near = np.zeros(len(centers), dtype=bool)
+    for s in range(0, len(points), chunk):
+        E = pairwise_distances(points[s:s + chunk], centers)
         D = np.asarray(D_points[s:s + chunk], dtype=np.float64)
         near |= np.any((E < h) & (D - E > gap * h), axis=0)
     return np.flatnonzero(near)

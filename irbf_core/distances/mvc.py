@@ -247,7 +247,8 @@ def reduced_boundary(V, F, grid, boundary_faces):
     V = np.ascontiguousarray(V, dtype=np.float64)
     F = np.ascontiguousarray(F, dtype=np.int64)
     if _closed_manifold(V, F):
-        faces = int(boundary_faces)
+        parts = lambda n, T: int(connected_parts(n, T)[np.unique(T)].max()) + 1  # noqa: E731
+        whole, faces = parts(V.shape[0], F), int(boundary_faces)
         while True:
             if F.shape[0] <= faces:
                 return V, F
@@ -255,8 +256,7 @@ def reduced_boundary(V, F, grid, boundary_faces):
                 U, G = decimate(V, F, faces, closed=True)
             except Exception:  # decimation refuses some inputs: fall back to the voxel boundary
                 break
-            parts = lambda n, T: int(connected_parts(n, T)[np.unique(T)].max()) + 1  # noqa: E731
-            if boundary_edge_count(G) != 0 or parts(U.shape[0], G) != parts(V.shape[0], F):
+            if boundary_edge_count(G) != 0 or parts(U.shape[0], G) != whole:
                 break
             if (faces >= MAX_REFINEMENT * boundary_faces
                     or closed_gap_fraction(V, F, U, G, grid.spacing) <= CLOSED_GAP_FRACTION):
