@@ -307,6 +307,31 @@ def test_heat_keeps_its_directions_where_the_heat_underflows():
     assert np.min(d / through_the_body) >= 0.8
 
 
+def test_the_heat_methods_grid_operators_are_the_edge_differences_and_their_adjoint():
+    # The compiled passes against the sparse operators they stand for: per voxel and axis the
+    # mean of its edges' differences, normalised, and the divergence as D^T of the edge means.
+    from irbf_core.distances.heat import (_axis_neighbours, _difference_operator,
+                                          _divergence_kernel, _unit_directions)
+
+    V, F = tuning_fork()
+    frame, Vn, grid = unit(V, F, 40)
+    D, I, J, A, P = _difference_operator(make_domain(grid, Vn, F))
+    n, h = P.shape[0], grid.spacing
+    u = np.asfortranarray(np.random.default_rng(1).random((n, 5)) * np.exp(-40 * P[:, :1]))
+    neighbours = _axis_neighbours(n, I, J, A)
+    X = _unit_directions(u, neighbours, h)
+    du = D @ u
+    grad = np.zeros((n, 3, u.shape[1]))
+    np.add.at(grad, (I, A), du)
+    np.add.at(grad, (J, A), du)
+    grad /= np.maximum(np.bincount(np.r_[I, J] * 3 + np.r_[A, A], minlength=3 * n), 1).reshape(n, 3, 1)
+    assert np.allclose(X, -grad / np.linalg.norm(grad, axis=1, keepdims=True), rtol=1e-12, atol=1e-14)
+    assert np.allclose(np.linalg.norm(X, axis=1), 1.0)
+    div = np.empty((n, u.shape[1]))
+    _divergence_kernel(X, neighbours, -1.0 / h, 1.0 / h, div)
+    assert np.array_equal(div, D.T @ (0.5 * (X[I, A] + X[J, A])))
+
+
 def test_a_closed_surface_samples_its_detours_half_a_voxel_inside():
     ball = trimesh.creation.icosphere(4, radius=0.4)
     V, F = np.asarray(ball.vertices), np.asarray(ball.faces)

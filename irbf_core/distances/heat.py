@@ -8,6 +8,7 @@ and solved for all centres at once.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
@@ -59,28 +60,57 @@ def _difference_operator(domain):
     return D, I, J, A, domain.grid.voxel_centers(ijk)
 
 
-def _unit_directions(u, D, I, J, A):
+def _axis_neighbours(n, I, J, A):
+    """Per usable voxel and axis (n, 3, 2) int64: the voxel across its edge upwards along the
+    axis (slot 0) and downwards (slot 1); -1 where there is none."""
+    neighbours = np.full((n, 3, 2), -1, dtype=np.int64)
+    neighbours[I, A, 0] = J
+    neighbours[J, A, 1] = I
+    return neighbours
+
+
+@numba.njit(cache=True, parallel=True)
+def _directions_kernel(u, neighbours, down, up, out):
+    """``out`` (n, 3, k): per voxel and axis the mean of its edges' differences ``down u_i + up
+    u_j`` along the axis (one-sided at the boundary), then the negated unit vector. The sums
+    are those of the sparse products this replaces, in their order: the same values to the
+    bit."""
+    n, k = u.shape
+    for v in numba.prange(n):
+        for a in range(3):
+            above, below = neighbours[v, a, 0], neighbours[v, a, 1]
+            count = max(float((above >= 0) + (below >= 0)), 1.0)
+            for j in range(k):
+                g = 0.0
+                if above >= 0:
+                    g = g + (down * u[v, j] + up * u[above, j])
+                if below >= 0:
+                    g = g + (down * u[below, j] + up * u[v, j])
+                out[v, a, j] = g / count
+        for j in range(k):
+            g0, g1, g2 = out[v, 0, j], out[v, 1, j], out[v, 2, j]
+            # Scale before squaring: far from the source the gradient is ~1e-160, its square
+            # underflows, and dividing by a zero norm gave "unit" vectors of length 1e134.
+            largest = max(abs(g0), abs(g1), abs(g2))
+            if largest > 0:
+                g0, g1, g2 = g0 / largest, g1 / largest, g2 / largest
+            norm = max(np.sqrt(g0 * g0 + g1 * g1 + g2 * g2), 1e-300)
+            out[v, 0, j], out[v, 1, j], out[v, 2, j] = -g0 / norm, -g1 / norm, -g2 / norm
+
+
+def _unit_directions(u, neighbours, spacing):
     """``-grad u / |grad u|`` per voxel (n, 3, k) from heat ``u`` (n, k): each axis component
-    the mean of the voxel's edges along that axis (one-sided at the boundary)."""
-    n = u.shape[0]
-    du = D @ u  # (E, k)
-    # Each (voxel, axis) sums at most one edge of each end: one sparse product, not a
-    # scatter (np.add.at took 0.45 s of the armadillo's heat distances), same sums.
-    slot = np.concatenate([I, J]) * 3 + np.concatenate([A, A])
-    gather = sp.csr_matrix((np.ones(slot.size), (slot, np.tile(np.arange(I.size), 2))),
-                           shape=(3 * n, I.size))
-    grad = (gather @ du).reshape(n, 3, u.shape[1])
-    count = np.bincount(slot, minlength=3 * n).reshape(n, 3)
-    grad /= np.maximum(count, 1.0)[:, :, None]
-    # Scale before squaring: far from the source the gradient is ~1e-160, its square
-    # underflows, and dividing by a zero norm gave "unit" vectors of length 1e134.
-    largest = np.abs(grad).max(axis=1, keepdims=True)
-    grad /= np.where(largest > 0, largest, 1.0)
-    norm = np.linalg.norm(grad, axis=1, keepdims=True)
-    return -grad / np.maximum(norm, 1e-300)
+    the mean of the voxel's edges along that axis (one-sided at the boundary), edge differences
+    ``(u_j - u_i) / spacing`` (:func:`_axis_neighbours`). One compiled pass: the sparse
+    difference and gather products it replaces took 1.2 s of the armadillo's heat distances
+    in (E, k) and (3n, k) temporaries."""
+    out = np.empty((u.shape[0], 3, u.shape[1]))
+    _directions_kernel(u, neighbours, -1.0 / spacing, 1.0 / spacing, out)
+    return out
 
 
-def _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, D, I, J, A):
+def _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, neighbours,
+                                      spacing):
     """Replace, in place, the directions of ``X`` where the heat ``u`` underflowed.
 
     The heat decays by about 10x per voxel, so beyond ~250 voxels of path it underflows and its
@@ -96,17 +126,35 @@ def _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, D,
         scale *= 16.0
         cols = np.flatnonzero(weak.any(axis=0))
         u_wide = _spd_factor(sp.identity(n, format="csc") + scale * t * L).solve(delta[:, cols])
-        X_wide = _unit_directions(u_wide, D, I, J, A)
+        X_wide = _unit_directions(u_wide, neighbours, spacing)
         for k, j in enumerate(cols):
             X[weak[:, j], :, j] = X_wide[weak[:, j], :, k]
         weak[:, cols] &= u_wide < UNDERFLOW * u_wide.max(axis=0, keepdims=True)
 
 
-def _integrate_directions(X, L, D, I, J, A, label):
+@numba.njit(cache=True, parallel=True)
+def _divergence_kernel(X, neighbours, down, up, out):
+    """``out`` (n, k) = ``D^T flux`` with edge flux the mean of ``X`` (n, 3, k) along the edge's
+    axis: per voxel its edges in the sparse product's order (axis by axis, the edge below
+    before the edge above), so the same sums to the bit."""
+    n, _, k = X.shape
+    for v in numba.prange(n):
+        for j in range(k):
+            total = 0.0
+            for a in range(3):
+                below, above = neighbours[v, a, 1], neighbours[v, a, 0]
+                if below >= 0:
+                    total = total + up * (0.5 * (X[below, a, j] + X[v, a, j]))
+                if above >= 0:
+                    total = total + down * (0.5 * (X[v, a, j] + X[above, a, j]))
+            out[v, j] = total
+
+
+def _integrate_directions(X, L, neighbours, spacing, label):
     """Distances ``phi`` (n, k) solving ``L phi = div X``, up to a constant per piece."""
     # Divergence as the adjoint of D: edge flux = mean of X along the edge's axis.
-    flux = 0.5 * (X[I, A] + X[J, A])  # (E, k)
-    div = D.T @ flux                   # = -div X in the sign convention of L = D^T D
+    div = np.empty((X.shape[0], X.shape[2]), order="F")  # the solve's column order
+    _divergence_kernel(X, neighbours, -1.0 / spacing, 1.0 / spacing, div)
     # L = D^T D is minus the Laplacian, D^T minus the divergence. L is singular on each
     # connected piece (constants): pin one voxel per piece, symmetrically.
     n = L.shape[0]
@@ -159,13 +207,15 @@ def heat_grid_distances(domain, centers, time_factor=0.5, progress=None):
     u = heat.solve(delta)
     if progress is not None:
         progress(0.4)
-    X = _unit_directions(u, D, I, J, A)
+    neighbours = _axis_neighbours(n, I, J, A)
+    X = _unit_directions(u, neighbours, domain.grid.spacing)
     pieces, label = csgraph.connected_components(L, directed=False)
     source_label = np.array([label[src[0]] for src in sources])
-    _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, D, I, J, A)
+    _directions_where_heat_underflows(X, u, delta, L, t, label, source_label, neighbours,
+                                      domain.grid.spacing)
     if progress is not None:
         progress(0.6)
-    phi = _integrate_directions(X, L, D, I, J, A, label)
+    phi = _integrate_directions(X, L, neighbours, domain.grid.spacing, label)
     if progress is not None:
         progress(0.9)
     # Shift so each centre's own source region sits at its (small) ball distance.
