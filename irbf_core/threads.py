@@ -67,8 +67,12 @@ def single_threaded():
 
 
 #: Environment variables the thread pools of libraries loaded later read when they start.
+#: Not ``NUMBA_NUM_THREADS``: numba is loaded already, and it reads that variable again at
+#: every compilation, where a value other than the one its threads started with raises (a
+#: warming process then failed on any kernel its on-disk cache did not hold, as after an
+#: install or an upgrade); its threads are limited by ``numba.set_num_threads``.
 THREAD_ENVIRONMENT = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                      "BLIS_NUM_THREADS", "NUMBA_NUM_THREADS")
+                      "BLIS_NUM_THREADS")
 
 
 def limit_process_threads(threads):

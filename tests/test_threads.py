@@ -17,12 +17,16 @@ limit_process_threads(1)
 import numba, threadpoolctl
 import scipy.linalg, scipy.sparse.linalg  # and the pools loaded after it
 numpy.linalg.cholesky(numpy.eye(300) * 2.0)
+# A kernel compiled after the limit (one the on-disk cache does not hold): numba reads its
+# configuration again at every compilation.
+twice = numba.njit(lambda x: 2.0 * x)
+assert twice(1.5) == 3.0
 print(json.dumps({"numba": numba.get_num_threads(),
                   "pools": [p["num_threads"] for p in threadpoolctl.threadpool_info()]}))
 """
 
 
-def test_a_limited_process_runs_every_pool_on_its_share_even_those_loaded_later():
+def test_a_limited_process_runs_every_pool_on_its_share_even_those_loaded_later_and_compiles():
     out = subprocess.run([sys.executable, "-c", PROBE], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     seen = json.loads(out.stdout.strip().splitlines()[-1])
