@@ -25,7 +25,8 @@ import numpy as np
 
 from .basis import (AFFINE_ROWS, build_basis, evaluate, exact_rows, fine_coefficient_rows,
                     identity_coefficients, normalized_rbf)
-from .display import PathChooser, _accumulate_shares, quantize_rows, quantized_positions
+from .display import (PARALLEL_CODE_BYTES, PathChooser, _accumulate_shares, quantize_rows,
+                      quantized_positions)
 from .errors import IRBFError
 from .handles import check_handles
 from .mesh_io import validate_mesh
@@ -209,6 +210,15 @@ class Deformer:
     @property
     def proxy(self):
         return self.pre.proxy
+
+    @property
+    def large_display(self):
+        """Whether the display takes the passes of a large mesh: through proxies, or from
+        :data:`~irbf_core.display.PARALLEL_CODE_BYTES` of rows up on every core when measured
+        faster (:func:`warm_kernels` with ``large_display``)."""
+        codes = self.basis.display_codes
+        return self.proxy is not None or (codes is not None
+                                          and codes.codes.nbytes >= PARALLEL_CODE_BYTES)
 
     @property
     def cache_hit(self):
@@ -522,44 +532,77 @@ def _merge_rows(kept, old_rows, gone, new_rows, out):
         if kept[i]:
             while gone[j]:
                 j += 1
-            out[i, :] = old_rows[j, :]
+            for c in range(out.shape[1]):  # element loops: row slices compile 3 s slower
+                out[i, c] = old_rows[j, c]
             j += 1
         else:
-            out[i, :] = new_rows[t, :]
+            for c in range(out.shape[1]):
+                out[i, c] = new_rows[t, c]
             t += 1
 
 
-def warm_kernels():
+def warm_kernels(progress=None, large_display=True):
     """Compile (or load from numba's on-disk cache) the compiled kernels a frame uses: the local
     step's rotations, the solver's acceleration and the display, on tiny inputs of the types a
     frame passes. Call it while something else waits anyway (the precomputation), so that the
-    first drag runs at full speed instead of compiling for seconds. Returns the seconds it
-    took."""
+    first drag runs at full speed instead of compiling for seconds: after an install, or an
+    upgrade, compiling them takes 10-25 s on two cores; loading them from the cache 0.5 s.
+
+    Parameters
+    ----------
+    progress : callable or None
+        ``progress(fraction)`` after each group of kernels.
+    large_display : bool
+        Also the display passes only a large mesh takes (through proxies, or every core over
+        :data:`~irbf_core.display.PARALLEL_CODE_BYTES` of rows and more;
+        :attr:`Deformer.large_display`): 7-9 s of the compile that other meshes need not wait
+        for.
+
+    Returns
+    -------
+    float
+        The seconds it took.
+    """
     from .proxy import Proxy, display_positions
     from .rotations import fit_rotations_warm, local_step
 
     t = time.perf_counter()
     rng = np.random.default_rng(0)
-    edges = rng.normal(size=(2, 3, 3))
-    q = identity_quaternions(2)
-    local_step(edges, edges, edges, np.ones((2, 3)), q)
-    fit_rotations_warm(edges, q)
-    matrices_to_quaternions(np.tile(np.eye(3), (2, 1, 1)))
-    history = AndersonHistory(2)
-    for _ in range(3):
-        history.extrapolate(rng.normal(size=3), rng.normal(size=3), rng.normal(size=2))
-    rows = rng.normal(size=(3, 5))
-    _merge_rows(np.array([True, False]), rows[:2], np.array([False, True]), rows[2:], rows[:2].copy())
-    data = solver_precompute(rng.normal(size=(6, 5)), np.ones((2, 3)), rows, 1.0)
-    group_moments(data, [np.array([0, 1]), np.array([2])])  # a new handle set's moments
-    warm_solver_kernels()  # the iterations' products and energy
-    points = rng.normal(size=(4, 3)).astype(np.float32)
-    proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
-    display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),
-                      np.zeros((2, 3)))
-    quantized_positions(quantize_rows(np.ones((6, 4), np.float32)), np.zeros((6, 3)))
-    _accumulate_shares(np.ones((2, 4), np.int16), np.zeros((2, 3), np.float32),
-                       np.zeros((3, 4), np.float32), 1)  # the display of 20 MB of codes up
-    for dtype in (np.float32, np.float64):  # a new handle set's rows, from either precision
-        normalized_rbf(np.ones((2, 3), dtype), 0.2)
+
+    def rotations():
+        edges = rng.normal(size=(2, 3, 3))
+        q = identity_quaternions(2)
+        local_step(edges, edges, edges, np.ones((2, 3)), q)
+        fit_rotations_warm(edges, q)
+        matrices_to_quaternions(np.tile(np.eye(3), (2, 1, 1)))
+
+    def solver():
+        history = AndersonHistory(2)
+        for _ in range(3):
+            history.extrapolate(rng.normal(size=3), rng.normal(size=3), rng.normal(size=2))
+        rows = rng.normal(size=(3, 5))
+        _merge_rows(np.array([True, False]), rows[:2], np.array([False, True]), rows[2:],
+                    rows[:2].copy())
+        data = solver_precompute(rng.normal(size=(6, 5)), np.ones((2, 3)), rows, 1.0)
+        group_moments(data, [np.array([0, 1]), np.array([2])])  # a new handle set's moments
+        warm_solver_kernels()  # the iterations' products and energy
+
+    def display():
+        quantized_positions(quantize_rows(np.ones((6, 4), np.float32)), np.zeros((6, 3)))
+        for dtype in (np.float32, np.float64):  # a new handle set's rows, from either precision
+            normalized_rbf(np.ones((2, 3), dtype), 0.2)
+
+    def large():
+        points = rng.normal(size=(4, 3)).astype(np.float32)
+        proxy = Proxy(np.array([0, 1]), np.array([0, 0, 1, 1], dtype=np.int32), points)
+        display_positions(points, np.eye(3), np.zeros(3), proxy, np.zeros((2, 8), np.float32),
+                          np.zeros((2, 3)))
+        _accumulate_shares(np.ones((2, 4), np.int16), np.zeros((2, 3), np.float32),
+                           np.zeros((3, 4), np.float32), 1)  # the display of 20 MB of codes up
+
+    groups = [rotations, solver, display] + ([large] if large_display else [])
+    for done, group in enumerate(groups, 1):
+        group()
+        if progress is not None:
+            progress(done / len(groups))
     return time.perf_counter() - t

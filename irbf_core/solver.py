@@ -691,8 +691,10 @@ def _anderson_combine(dF, dG, dL, n, f, g, image, point, point_image):
         theta[a] = s / L[a, a]
         if not np.isfinite(theta[a]):
             return False
-    point[:] = g
-    point_image[:] = image
+    for i in range(point.shape[0]):  # element loops: slice assignments compile seconds slower
+        point[i] = g[i]
+    for i in range(point_image.shape[0]):
+        point_image[i] = image[i]
     for a in range(n):
         t = theta[a]
         for i in range(point.shape[0]):

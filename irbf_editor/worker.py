@@ -121,10 +121,15 @@ class Precomputer:
             from irbf_core import Deformer, warm_kernels
 
             # The frame's compiled kernels are made ready while the user waits for the
-            # precomputation anyway: the first drag then poses within a frame.
-            warm_kernels()
-            return Deformer(V, F, params, progress=report, density=density, cache=cache,
-                            support=support)
+            # precomputation anyway: the first drag then poses within a frame. After an install
+            # they compile for seconds, shown as a stage of their own; a large mesh's display
+            # passes only once the mesh is known to need them.
+            warm_kernels(progress=lambda fraction: report(fraction, "kernels"), large_display=False)
+            deformer = Deformer(V, F, params, progress=report, density=density, cache=cache,
+                                support=support)
+            if deformer.large_display:
+                warm_kernels(progress=lambda fraction: report(fraction, "kernels"))
+            return deformer
 
         if self._executor is None:
             try:

@@ -172,7 +172,9 @@ def test_an_open_surface_bends_without_crumpling(open_head_bend):
 WARM_THEN_FRAMES = """
 import json, numba, numpy as np, trimesh
 from irbf_core import Deformer, Handle, IRBFParams, display, proxy, rotations, solver, warm_kernels
-warm_kernels()
+fractions = []
+warm_kernels(progress=fractions.append, large_display=False)
+assert fractions and fractions[-1] == 1.0 and fractions == sorted(fractions)
 kernels = [k for module in (solver, rotations, display, proxy) for k in vars(module).values()
            if isinstance(k, numba.core.registry.CPUDispatcher)]
 before = {k: len(k.signatures) for k in kernels}
@@ -190,14 +192,25 @@ for mode, count in (("soft", 40), ("hard", 4)):
     d.solve(10)
     assert d.constraint_mode == mode
     d.display_vertices()
-print(json.dumps({k.py_func.__name__: len(k.signatures) - n for k, n in before.items()
-                  if len(k.signatures) != n}))
+assert not d.large_display
+small = {k.py_func.__name__: len(k.signatures) - n for k, n in before.items() if len(k.signatures) != n}
+# A mesh displayed through proxies takes the large display's passes: warmed on request.
+warm_kernels()
+big = Deformer(V, F, IRBFParams(n_centers=50, grid_resolution=32, proxy_threshold=100, proxy_size=40))
+assert big.large_display
+before = {k: len(k.signatures) for k in kernels}  # the frame's, not the proxies' precompute
+big.set_handles([Handle(order[:40]), Handle(order[-40:], T)])
+big.solve(10)
+big.display_vertices()
+large = {k.py_func.__name__: len(k.signatures) - n for k, n in before.items() if len(k.signatures) != n}
+print(json.dumps([small, large]))
 """
 
 
 def test_after_warm_kernels_a_frame_compiles_nothing():
     # The first drag after install must not wait for numba: every kernel a frame runs, in soft
-    # and in hard mode, was compiled by warm_kernels for the very types the frame passes. In a
+    # and in hard mode, was compiled by warm_kernels for the very types the frame passes; a
+    # small mesh's without the large display's passes, a proxied mesh's with them. In a
     # process of its own: numba keeps what any earlier test compiled.
     import json
     import subprocess
@@ -206,4 +219,4 @@ def test_after_warm_kernels_a_frame_compiles_nothing():
     p = subprocess.run([sys.executable, "-c", WARM_THEN_FRAMES], capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert json.loads(p.stdout.strip().splitlines()[-1]) == {}
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == [{}, {}]
