@@ -161,6 +161,36 @@ def test_a_centre_on_a_facing_side_starts_on_its_own_side(fork):
         assert row.any() and np.all(np.sign(usable[row & prongs, 0]) == np.sign(c[0]))
 
 
+def test_visibility_is_the_walk_that_tests_every_sample(fork):
+    # The compiled walk skips the samples the clearance proves usable, eight segments at a
+    # time: its answer must be the plain walk's (every sample rounded to its voxel), here on
+    # the fork, whose slit barriers and concave joint block many segments part of the way.
+    V, F, Vn, grid, sides = fork
+    domain = make_domain(grid, Vn, F)
+    usable = domain.usable
+    P = grid.voxel_centers(np.argwhere(usable))
+    C = sample_centers(Vn, F, 12)
+    _, sources = source_voxels(domain, C)
+    seen = visible_voxels(domain, C, sources)
+    step, h, origin = 0.5, grid.spacing, np.asarray(grid.origin)
+    for j, (c, src) in enumerate(zip(C, sources)):
+        entry = P[src[np.argmin(np.linalg.norm(P[src] - c, axis=1))]]
+        d = entry - P
+        length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+        n = np.where(length > 0, (length / (step * h)).astype(np.int64), 0)
+        ok = np.ones(P.shape[0], dtype=bool)
+        for k in range(1, int(n.max()) + 1):
+            walking = (n >= k) & ok
+            t = k * step * h / length[walking]
+            ijk = np.floor((P[walking] + t[:, None] * d[walking] - origin) / h + 0.5).astype(np.int64)
+            inside = np.all((ijk >= 0) & (ijk < usable.shape), axis=1)
+            hit = np.zeros(ijk.shape[0], dtype=bool)
+            hit[inside] = usable[tuple(ijk[inside].T)]
+            ok[np.flatnonzero(walking)[~hit]] = False
+        assert np.array_equal(seen[j], ok), j
+    assert 0.05 < seen.mean() < 0.95  # both answers arise
+
+
 @pytest.mark.parametrize("method", ["fmm", "heat"])
 @pytest.mark.parametrize("resolution", [64, 80])
 def test_no_vertex_of_one_prong_is_bridged_to_the_other(method, resolution):

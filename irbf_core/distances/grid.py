@@ -915,9 +915,29 @@ def visible_voxels(domain: VoxelDomain, centers, sources, step=0.5):
     centers = np.asarray(centers, dtype=np.float64)
     entry = np.array([src[np.argmin(np.linalg.norm(P[src] - c, axis=1))] for c, src in zip(centers, sources)])
     out = np.empty((len(centers), P.shape[0]), dtype=np.bool_)
-    _visible(domain.usable.astype(np.uint8), np.asarray(domain.grid.origin, dtype=np.float64),
-             float(domain.grid.spacing), P[entry], P, float(step), out)
+    _visible(usable_clearance(domain.usable), _safe_samples(step),
+             np.asarray(domain.grid.origin, dtype=np.float64), float(domain.grid.spacing), P[entry],
+             P, float(step), out)
     return out
+
+
+def usable_clearance(usable):
+    """(nx, ny, nz) uint8: each voxel's chessboard distance, in voxels, to the nearest voxel
+    that is not usable (beyond the grid counts as not usable), at most 255; 0 where not
+    usable."""
+    padded = np.pad(np.asarray(usable, dtype=bool), 1)
+    distance = ndimage.distance_transform_cdt(padded, metric="chessboard")[1:-1, 1:-1, 1:-1]
+    return np.minimum(distance, 255).astype(np.uint8)
+
+
+def _safe_samples(step):
+    """(256,) int64: how many samples a walk of ``step`` voxels may advance from a usable
+    sample whose voxel has clearance c (:func:`usable_clearance`) without testing the samples
+    passed. A sample d voxels further on rounds to a voxel within chessboard distance d + 1 of
+    this one, so it is usable when d + 1 < c: every sample within c - 1.5 voxels (half a voxel
+    to spare for rounding) is, and the walk's answer is the same as testing each."""
+    clearance = np.arange(256, dtype=np.float64)
+    return 1 + np.floor(np.maximum(clearance - 1.5, 0.0) / step).astype(np.int64)
 
 
 @numba.njit(cache=True, parallel=True)
@@ -931,26 +951,64 @@ def _straight_distances(C, P, out):
             out[j, i] = np.sqrt(x * x + y * y + z * z)
 
 
+#: Segments :func:`_visible` walks side by side for one centre: each step of a walk waits on
+#: the voxel it read, so eight independent walks keep the core busy where one would stall
+#: (Max Planck's bust, 150 centres: 0.9-1.2 s one walk at a time testing every sample,
+#: 0.5-0.6 s in eight lanes skipping the samples the clearance proves usable; the armadillo
+#: 0.28-0.38 s either way).
+VISIBILITY_LANES = 8
+
+
 @numba.njit(cache=True, parallel=True)
-def _visible(usable, origin, spacing, entry, P, step, out):
-    nx, ny, nz = usable.shape
+def _visible(clearance, safe, origin, spacing, entry, P, step, out):
+    """``out[j, i]``: whether every sample of the segment from usable voxel centre ``P[i]``
+    towards ``entry[j]``, at ``s * step`` voxels (s = 1 .. length / step), rounds to a usable
+    voxel (``clearance > 0``, :func:`usable_clearance`). From a usable sample the walk moves
+    ``safe[clearance]`` samples on (:func:`_safe_samples`); the samples it passes would have
+    passed."""
+    nx, ny, nz = clearance.shape
+    count = P.shape[0]
+    lanes = VISIBILITY_LANES
     for j in numba.prange(entry.shape[0]):
         cx, cy, cz = entry[j, 0], entry[j, 1], entry[j, 2]
-        for i in range(P.shape[0]):
-            dx, dy, dz = cx - P[i, 0], cy - P[i, 1], cz - P[i, 2]
-            length = np.sqrt(dx * dx + dy * dy + dz * dz)
-            ok = True
-            if length > 0.0:
-                n = int(length / (step * spacing))
-                for s in range(1, n + 1):
-                    t = s * step * spacing / length
-                    a = int(np.floor((P[i, 0] + t * dx - origin[0]) / spacing + 0.5))
-                    b = int(np.floor((P[i, 1] + t * dy - origin[1]) / spacing + 0.5))
-                    c = int(np.floor((P[i, 2] + t * dz - origin[2]) / spacing + 0.5))
-                    if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or usable[a, b, c] == 0:
-                        ok = False
-                        break
-            out[j, i] = ok
+        voxel = np.full(lanes, -1, np.int64)  # the segment each lane walks, -1: none
+        sample = np.zeros(lanes, np.int64)
+        last = np.zeros(lanes, np.int64)
+        dx, dy, dz = np.zeros(lanes), np.zeros(lanes), np.zeros(lanes)
+        length = np.zeros(lanes)
+        following = 0
+        while True:
+            live = False
+            for lane in range(lanes):
+                while voxel[lane] < 0 and following < count:  # the lane takes the next segment
+                    i = following
+                    following += 1
+                    ex, ey, ez = cx - P[i, 0], cy - P[i, 1], cz - P[i, 2]
+                    norm = np.sqrt(ex * ex + ey * ey + ez * ez)
+                    n = int(norm / (step * spacing)) if norm > 0.0 else 0
+                    if n < 1:
+                        out[j, i] = True
+                    else:
+                        voxel[lane], sample[lane], last[lane] = i, 1, n
+                        dx[lane], dy[lane], dz[lane], length[lane] = ex, ey, ez, norm
+                i = voxel[lane]
+                if i < 0:
+                    continue
+                live = True
+                t = sample[lane] * step * spacing / length[lane]
+                a = int(np.floor((P[i, 0] + t * dx[lane] - origin[0]) / spacing + 0.5))
+                b = int(np.floor((P[i, 1] + t * dy[lane] - origin[1]) / spacing + 0.5))
+                c = int(np.floor((P[i, 2] + t * dz[lane] - origin[2]) / spacing + 0.5))
+                if a < 0 or b < 0 or c < 0 or a >= nx or b >= ny or c >= nz or clearance[a, b, c] == 0:
+                    out[j, i] = False
+                    voxel[lane] = -1
+                    continue
+                sample[lane] += safe[clearance[a, b, c]]
+                if sample[lane] > last[lane]:
+                    out[j, i] = True
+                    voxel[lane] = -1
+            if not live:
+                break
 
 
 @numba.njit(cache=True, parallel=True)
