@@ -22,7 +22,7 @@ import scipy.linalg
 
 from .basis import AFFINE_ROWS
 from .errors import IRBFError
-from .rotations import fit_rotations_svd, identity_quaternions, local_step, quaternions_to_matrices
+from .rotations import _local_step, fit_rotations_svd, identity_quaternions, local_step, quaternions_to_matrices
 
 CONSTRAINT_MODES = ("auto", "soft", "hard")
 
@@ -576,6 +576,13 @@ def warm_solver_kernels():
     _add_step_product(M, np.zeros((3, 5), np.float32), np.zeros((6, 3)), np.empty((6, 3)))
     _quadratic_energy(np.eye(5), np.zeros((3, 5)), np.zeros((3, 5)), 0.0)
     _times_three_columns(np.eye(5), np.zeros((3, 5)), np.empty((5, 3)))
+    nb, n_edges = 2, 3
+    edges = np.zeros((nb, n_edges, 3))
+    _soft_iterations(np.eye(5), np.zeros((6, 5), np.float32), np.zeros((5, 6), np.float32), edges,
+                     edges, np.ones((nb, n_edges)), np.eye(5), np.zeros((3, 5)), 0.0, 0.0,
+                     np.zeros((5, 3)), np.zeros((5, 3)), edges, 0.0, identity_quaternions(nb),
+                     np.zeros((6, 3)), np.zeros((5, 3)), np.zeros((5, 3)), edges, True, 2, 3,
+                     np.empty(3))
 
 
 @numba.njit(cache=True, fastmath=True)
@@ -704,6 +711,115 @@ def _anderson_combine(dF, dG, dL, n, f, g, image, point, point_image):
     return True
 
 
+def _compiled_iterations_apply(data, edges, rhs):
+    """Whether :func:`_soft_iterations` runs the iterations: soft constraints (the global step
+    is a product with ``H_inv``) and float32 steps (not the tests' float64 reference)."""
+    return (data.mode == "soft" and data.H_inv is not None and edges.x is not None
+            and data.G32.dtype == np.float32 and data.GtW32.dtype == np.float32)
+
+
+def _run_compiled_iterations(data, targets, soft, rhs0, Y, rotated, e, quaternions, edges, rhs,
+                             iterations, anderson, energies):
+    """The loop of :func:`solver_solve` through :func:`_soft_iterations`, the running products
+    ``edges`` and ``rhs`` updated as their own calls would leave them. Returns Y, rotated, e."""
+    if rhs.x is None:
+        rhs(rotated)  # its first product is float64, as the loop's first call would make it
+    out = np.empty(max(iterations, 1))
+    nb, n_edges = data.weights.shape
+    L_T = soft.BtD_T if soft.active else np.zeros((3, data.K))
+    scale = soft.scale if soft.active else 0.0
+    constant = soft.scale * soft.DtD if soft.active else 0.0
+    Y, rotated, e, edges.value, edges.x, rhs.value, rhs.x = _soft_iterations(
+        data.H_inv, data.G32, data.GtW32, data.rest_edges, np.ascontiguousarray(targets, dtype=np.float64),
+        data.weights, data.Q_energy, L_T, scale, constant, rhs0, Y,
+        rotated.reshape(nb, n_edges, 3), e, quaternions, edges.value, edges.x, rhs.value,
+        rhs.x.reshape(nb, n_edges, 3), rhs.x is rotated, anderson, iterations, out)
+    if energies is not None:
+        energies.extend(out[:iterations].tolist())
+    return Y, rotated.reshape(-1, 3), e
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _soft_iterations(H_inv, G32, GtW32, rest, targets, weights, Q_energy, L_T, scale, constant,
+                     rhs0, Y, rotated, e, quaternions, edges_value, edges_x, rhs_value, rhs_x,
+                     rhs_current, depth, iterations, energies):
+    """The iterations of :func:`solver_solve` with soft constraints, compiled: the same
+    operations in the same order as its Python loop (:class:`_RunningProduct`,
+    :func:`_global_step`, :class:`AndersonHistory`, :func:`_local`), so the same result to the
+    bit (``tests/test_solver.py``), without the loop's few dozen numpy and dispatch calls an
+    iteration (0.3-0.4 ms of a 2 ms solve on the armadillo). ``rhs_current``: ``rhs_value``
+    already holds the product of ``rotated``. Returns Y, rotated, e and the running products'
+    values and points."""
+    K = Y.shape[0]
+    nb, n_edges = weights.shape[0], weights.shape[1]
+    n = nb * n_edges
+    dF = np.empty((max(depth, 1), 3 * K))
+    dG = np.empty((max(depth, 1), 3 * K))
+    dL = np.empty((max(depth, 1), 3 * n))
+    count = 0
+    f_prev = g_prev = l_prev = np.empty(0)
+    have_prev = False
+    for it in range(iterations):
+        if not (it == 0 and rhs_current):
+            step_n = np.empty((3, n), np.float32)
+            r_new, r_old = rotated.reshape(n, 3), rhs_x.reshape(n, 3)
+            for i in range(n):
+                for c in range(3):
+                    step_n[c, i] = np.float32(r_new[i, c] - r_old[i, c])
+            value = np.empty((K, 3))
+            _add_step_product(GtW32, step_n, rhs_value, value)
+            rhs_value, rhs_x = value, rotated
+        b_T = np.empty((3, K))
+        for k in range(K):
+            for c in range(3):
+                b_T[c, k] = rhs_value[k, c] + rhs0[k, c]
+        g = np.empty((K, 3))
+        _times_three_columns(H_inv, b_T, g)
+        step_K = np.empty((3, K), np.float32)
+        for k in range(K):
+            for c in range(3):
+                step_K[c, k] = np.float32(g[k, c] - edges_x[k, c])
+        Gg = np.empty((n, 3))
+        _add_step_product(G32, step_K, edges_value, Gg)
+        edges_value, edges_x = Gg, g
+        accepted = False
+        if depth > 0:
+            g_flat, Gg_flat = g.reshape(3 * K), Gg.reshape(3 * n)
+            f = (g - Y).reshape(3 * K)
+            if have_prev:
+                row = count % depth
+                for i in range(3 * K):
+                    dF[row, i] = f[i] - f_prev[i]
+                    dG[row, i] = g_flat[i] - g_prev[i]
+                for i in range(3 * n):
+                    dL[row, i] = Gg_flat[i] - l_prev[i]
+                count += 1
+            f_prev, g_prev, l_prev, have_prev = f, g_flat, Gg_flat, True
+            m = min(count, depth)
+            if m:
+                point, point_image = np.empty(3 * K), np.empty(3 * n)
+                if _anderson_combine(dF, dG, dL, m, f, g_flat, Gg_flat, point, point_image):
+                    Y_acc = point.reshape(K, 3)
+                    q_try = quaternions.copy()
+                    rotated_acc = np.empty((nb, n_edges, 3))
+                    e_acc = _local_step(point_image.reshape(nb, n_edges, 3), rest, targets, weights,
+                                        q_try, rotated_acc)
+                    e_acc += _quadratic_energy(Q_energy, np.ascontiguousarray(Y_acc.T), L_T, scale) + constant
+                    if e_acc < e:  # the safeguard: an accelerated step must lower the energy
+                        Y, rotated, e = Y_acc, rotated_acc, e_acc
+                        for b in range(nb):
+                            for c in range(4):
+                                quaternions[b, c] = q_try[b, c]
+                        accepted = True
+        if not accepted:
+            Y = g
+            rotated = np.empty((nb, n_edges, 3))
+            e = _local_step(Gg.reshape(nb, n_edges, 3), rest, targets, weights, quaternions, rotated)
+            e += _quadratic_energy(Q_energy, np.ascontiguousarray(Y.T), L_T, scale) + constant
+        energies[it] = e
+    return Y, rotated, e, edges_value, edges_x, rhs_value, rhs_x.reshape(n, 3)
+
+
 def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies=None,
                  anderson=5, seed_rotations=False, carry=None):
     """Run local/global iterations from ``X0``.
@@ -772,6 +888,10 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         rotated, e = _local(data, targets, soft, Y, edges(Y), quaternions)
         if carry is not None:
             carry.solves = 0
+    if _compiled_iterations_apply(data, edges, rhs):
+        Y, rotated, e = _run_compiled_iterations(data, targets, soft, rhs0, Y, rotated, e, quaternions,
+                                                 edges, rhs, int(iterations), int(anderson), energies)
+        iterations = 0  # done: the loop below is the reference for the other cases
     history = AndersonHistory(anderson)
     for _ in range(int(iterations)):
         g = _global_step(data, rhs(rotated) + rhs0, Q)

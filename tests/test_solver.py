@@ -336,6 +336,61 @@ def test_a_drag_from_the_last_solve_carries_its_products(capsule_deformer, capsu
     assert d._carry.solves == 0  # a new rigidity system
 
 
+@pytest.mark.parametrize("anderson", [5, 0])
+def test_the_compiled_iterations_are_the_python_loop_to_the_bit(capsule_deformer, capsule_mesh,
+                                                                 monkeypatch, anderson):
+    # Soft constraints run their iterations in one compiled function (_soft_iterations); the
+    # Python loop stays as the reference and for hard constraints. Over a drag, with the
+    # carry, a new handle set, sphere scales and energies asked for, both must give the same
+    # coefficients, energies, rotations and carried products, bit for bit.
+    import copy
+
+    from irbf_core import solver
+
+    V, F = capsule_mesh
+    first = fresh(capsule_deformer)
+    first.set_params(constraint_mode="soft")
+    second = copy.deepcopy(first)  # the same state: a new handle set reuses the last set's rows
+    bottom, top = end_handles(V)
+
+    def drag(d):
+        d.reset_pose()
+        d.set_sphere_transforms(np.tile(np.eye(3), (len(d.spheres), 1, 1)))
+        d.set_handles([Handle(bottom), Handle(top)])
+        out = []
+        for f in range(12):
+            T = transform(rotation([1, 0, 0], 0.1 * f), t=(0, -0.03 * f, 0.02 * f))
+            if f == 6:
+                d.set_handles([Handle(bottom), Handle(top[:-2], T)])
+            elif f == 9:
+                d.set_sphere_transforms(np.tile(1.05 * np.eye(3), (len(d.spheres), 1, 1)))
+            else:
+                d.set_handle_transforms([np.eye(4), T])
+            e = []
+            X = solver.solver_solve(d._solver_data(), d._edge_targets, d._constraint_targets(), d.X,
+                                    10, quaternions=d._quaternions, energies=e, anderson=anderson,
+                                    seed_rotations=f == 0, carry=d._carry)
+            d.X = X
+            out.append((X.copy(), e, d._quaternions.copy(), d._carry.solves,
+                        d._carry.edges.value.copy(), d._carry.rhs.value.copy()))
+        return out
+
+    calls = []
+    compiled_loop = solver._soft_iterations
+    monkeypatch.setattr(solver, "_soft_iterations", lambda *a: calls.append(1) or compiled_loop(*a))
+    compiled = drag(first)
+    assert len(calls) == 12
+    monkeypatch.setattr(solver, "_compiled_iterations_apply", lambda *a: False)
+    reference = drag(second)
+    assert first.constraint_mode == "soft"
+    assert len(calls) == 12
+    assert max(c[3] for c in compiled) >= 3  # the carry was used
+    for a, b in zip(compiled, reference):
+        assert np.array_equal(a[0], b[0]) and a[1] == b[1] and np.array_equal(a[2], b[2])
+        assert a[3] == b[3] and np.array_equal(a[4], b[4]) and np.array_equal(a[5], b[5])
+        assert len(a[1]) == 10 and np.all(np.diff(a[1]) <= 1e-7 * a[1][0])
+
+
 def test_the_step_product_is_the_float32_product_added_to_the_value():
     from irbf_core.solver import _add_step_product
 
