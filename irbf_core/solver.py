@@ -739,6 +739,16 @@ def _run_compiled_iterations(data, targets, soft, rhs0, Y, rotated, e, quaternio
     return Y, rotated.reshape(-1, 3), e
 
 
+@numba.njit(cache=True)
+def _float32_step(x, previous):
+    """``float32(x - previous).T`` (3, k) of float64 (k, 3) arrays: a running product's step."""
+    step = np.empty((3, x.shape[0]), np.float32)
+    for i in range(x.shape[0]):
+        for c in range(3):
+            step[c, i] = np.float32(x[i, c] - previous[i, c])
+    return step
+
+
 @numba.njit(cache=True, error_model="numpy")
 def _soft_iterations(H_inv, G32, GtW32, rest, targets, weights, Q_energy, L_T, scale, constant,
                      rhs0, Y, rotated, e, quaternions, edges_value, edges_x, rhs_value, rhs_x,
@@ -761,13 +771,9 @@ def _soft_iterations(H_inv, G32, GtW32, rest, targets, weights, Q_energy, L_T, s
     have_prev = False
     for it in range(iterations):
         if not (it == 0 and rhs_current):
-            step_n = np.empty((3, n), np.float32)
-            r_new, r_old = rotated.reshape(n, 3), rhs_x.reshape(n, 3)
-            for i in range(n):
-                for c in range(3):
-                    step_n[c, i] = np.float32(r_new[i, c] - r_old[i, c])
             value = np.empty((K, 3))
-            _add_step_product(GtW32, step_n, rhs_value, value)
+            _add_step_product(GtW32, _float32_step(rotated.reshape(n, 3), rhs_x.reshape(n, 3)),
+                              rhs_value, value)
             rhs_value, rhs_x = value, rotated
         b_T = np.empty((3, K))
         for k in range(K):
@@ -775,12 +781,8 @@ def _soft_iterations(H_inv, G32, GtW32, rest, targets, weights, Q_energy, L_T, s
                 b_T[c, k] = rhs_value[k, c] + rhs0[k, c]
         g = np.empty((K, 3))
         _times_three_columns(H_inv, b_T, g)
-        step_K = np.empty((3, K), np.float32)
-        for k in range(K):
-            for c in range(3):
-                step_K[c, k] = np.float32(g[k, c] - edges_x[k, c])
         Gg = np.empty((n, 3))
-        _add_step_product(G32, step_K, edges_value, Gg)
+        _add_step_product(G32, _float32_step(g, edges_x), edges_value, Gg)
         edges_value, edges_x = Gg, g
         accepted = False
         if depth > 0:
