@@ -149,32 +149,35 @@ def status_lines(view):
 
 
 def path_field(view, name, hint):
-    """A full-width text field for a path (its content is view state)."""
+    """A full-width text field for a path (its content is view state). A click selects the
+    whole path, so what is typed replaces it; returns True when Enter is pressed in it."""
     import polyscope.imgui as psim
 
+    flags = psim.ImGuiInputTextFlags_AutoSelectAll | psim.ImGuiInputTextFlags_EnterReturnsTrue
     psim.PushItemWidth(-1)
-    _, view.fields[name] = psim.InputTextWithHint(f"##{name}", hint, view.fields[name])
+    entered, view.fields[name] = psim.InputTextWithHint(f"##{name}", hint, view.fields[name], flags)
     psim.PopItemWidth()
+    return bool(entered)
 
 
 def file_section(view):
     import polyscope.imgui as psim
 
     m = view.model
-    path_field(view, "open", "mesh, cloud, tetrahedra or session to open")
-    if psim.Button("Open"):
+    entered = path_field(view, "open", "mesh, cloud, tetrahedra or session to open")
+    if psim.Button("Open") or entered:
         try_command(m, m.open_path, view.fields["open"])
     psim.TextWrapped(f"Saves go to: {m.save_folder}")
-    path_field(view, "save_folder", "another save folder")
-    if psim.Button("Use this folder"):
+    entered = path_field(view, "save_folder", "another save folder")
+    if psim.Button("Use this folder") or entered:
         try_command(m, m.set_save_folder, view.fields["save_folder"])
     stem = m.stem() if m.V is not None else "mesh"
     own = m._own_extension(m.object) if m.object is not None else ".obj"
-    path_field(view, "save", f"{stem}-posed{own}")
-    if psim.Button("Save posed (Ctrl+S)"):
+    entered = path_field(view, "save", f"{stem}-posed{own}")
+    if psim.Button("Save posed (Ctrl+S)") or entered:
         try_command(m, m.save_posed, view.fields["save"] or None)
-    path_field(view, "session", f"{stem}-session.json")
-    if psim.Button("Save session (Ctrl+Shift+S)"):
+    entered = path_field(view, "session", f"{stem}-session.json")
+    if psim.Button("Save session (Ctrl+Shift+S)") or entered:
         try_command(m, m.save_session, view.fields["session"] or None)
     psim.SameLine()
     if psim.Button("Load session"):
@@ -191,8 +194,8 @@ def attach_section(view):
     import polyscope.imgui as psim
 
     m = view.model
-    path_field(view, "attach", "a mesh or cloud to attach (eyes, clothes, a copy)")
-    if psim.Button("Attach"):
+    entered = path_field(view, "attach", "a mesh or cloud to attach (eyes, clothes, a copy)")
+    if psim.Button("Attach") or entered:
         try_command(m, m.attach, view.fields["attach"])
     for k, path in enumerate(list(m.doc.attachments)):
         if psim.Button(f"Detach##attached{k}"):
@@ -337,8 +340,8 @@ def poses_section(view):
     import polyscope.imgui as psim
 
     m = view.model
-    path_field(view, "pose_name", "name of the current pose")
-    if psim.Button("Store the pose"):
+    entered = path_field(view, "pose_name", "name of the current pose")
+    if psim.Button("Store the pose") or entered:
         try_command(m, m.store_pose, view.fields["pose_name"])
         if not m.error:
             view.fields["pose_name"] = ""
@@ -350,8 +353,8 @@ def poses_section(view):
             try_command(m, m.delete_pose, name)
         psim.SameLine()
         psim.TextUnformatted(name)
-    path_field(view, "pose", f"{m.stem() if m.V is not None else 'mesh'}-pose.json")
-    if psim.Button("Export POSE.json (irbf pose)"):
+    entered = path_field(view, "pose", f"{m.stem() if m.V is not None else 'mesh'}-pose.json")
+    if psim.Button("Export POSE.json (irbf pose)") or entered:
         try_command(m, m.export_pose, view.fields["pose"] or None)
 
 

@@ -183,3 +183,49 @@ def test_quick_taps_at_one_frame_per_second_are_not_lost(slow_editor):
     assert "nothing to undo" not in text
     # no .polyscope.ini or imgui.ini left in the working folder
     assert not (tmp / ".polyscope.ini").exists() and not (tmp / "imgui.ini").exists()
+
+
+def open_field_point(display, tmp):
+    """The middle of the File panel's path field (the panel's first text field, below the
+    File header): the band of the field's background colour."""
+    from irbf_editor.window import initial_window_size, layout
+
+    W, H = initial_window_size((1280, 800))
+    lay = layout(W, H)
+    image = grab(display, tmp / "field.png")
+    x = max(lay.viewport[0] // 3, 20)  # inside the panel, left of the viewport
+    column = image[:, x]
+    field = np.all(np.abs(column - np.array([81, 81, 84])) <= 6, axis=1)
+    header = np.all(np.abs(column - np.array([62, 120, 96])) <= 8, axis=1)
+    first_header = int(np.argmax(header))
+    rows = np.flatnonzero(field & (np.arange(column.shape[0]) > first_header))
+    assert header.any() and rows.size >= 10, "no path field below the File header"
+    band = rows[: np.argmax(np.diff(np.r_[rows, rows[-1] + 10]) > 1) + 1]
+    return x + 60, int(band.mean())
+
+
+def test_a_path_typed_into_the_open_field_opens_on_enter(editor):
+    # The field holds the open mesh's path: a click selects it all, so typing replaces it,
+    # and Enter opens what was typed, as the Open button does.
+    import trimesh
+
+    display, app, tmp = editor
+    trimesh.creation.capsule(height=1.0, radius=0.3, count=(12, 12)).export(tmp / "capsule.obj")
+    x, y = open_field_point(display, tmp)
+    # ImGui sees the hover a frame after the pointer moves, and the press a frame later.
+    xdo(display, "mousemove", x, y)
+    time.sleep(0.5)
+    xdo(display, "mousemove", x + 1, y)
+    time.sleep(0.5)
+    xdo(display, "mousedown", 1)
+    time.sleep(0.3)
+    xdo(display, "mouseup", 1)
+    time.sleep(1.0)
+    xdo(display, "type", "--delay", "60", "capsule.obj")
+    xdo(display, "key", "Return")
+    deadline = time.time() + 60
+    while time.time() < deadline and "opened capsule.obj" not in (tmp / "editor.log").read_text():
+        time.sleep(0.5)
+    text = (tmp / "editor.log").read_text()
+    assert "opened capsule.obj" in text, text[-3000:]
+    assert "no such file" not in text and app.poll() is None
