@@ -711,6 +711,34 @@ def _anderson_combine(dF, dG, dL, n, f, g, image, point, point_image):
     return True
 
 
+def _iterations(data, targets, soft, rhs0, Q, Y, rotated, e, quaternions, edges, rhs, iterations,
+                anderson, energies):
+    """The iterations of :func:`solver_solve` from displacement Y, its rotated targets and
+    energy e, the running products ``edges`` and ``rhs`` and ``quaternions`` updated in place;
+    the reference for :func:`_soft_iterations` and the loop for hard constraints. Returns Y,
+    rotated, e."""
+    history = AndersonHistory(anderson)
+    for _ in range(iterations):
+        g = _global_step(data, rhs(rotated) + rhs0, Q)
+        Gg = edges(g)
+        accelerated = history.extrapolate(g.reshape(-1), (g - Y).reshape(-1), Gg.reshape(-1))
+        accepted = False
+        if accelerated is not None:
+            Y_acc, GY_acc = accelerated[0].reshape(Y.shape), accelerated[1].reshape(Gg.shape)
+            q_try = quaternions.copy()
+            rotated_acc, e_acc = _local(data, targets, soft, Y_acc, GY_acc, q_try)
+            if e_acc < e:  # the safeguard: an accelerated step must lower the energy
+                Y, rotated, e = Y_acc, rotated_acc, e_acc
+                quaternions[:] = q_try
+                accepted = True
+        if not accepted:
+            Y = g
+            rotated, e = _local(data, targets, soft, Y, Gg, quaternions)
+        if energies is not None:
+            energies.append(e)
+    return Y, rotated, e
+
+
 def _compiled_iterations_apply(data, edges, rhs):
     """Whether :func:`_soft_iterations` runs the iterations: soft constraints (the global step
     is a product with ``H_inv``) and float32 steps (not the tests' float64 reference)."""
@@ -718,10 +746,11 @@ def _compiled_iterations_apply(data, edges, rhs):
             and data.G32.dtype == np.float32 and data.GtW32.dtype == np.float32)
 
 
-def _run_compiled_iterations(data, targets, soft, rhs0, Y, rotated, e, quaternions, edges, rhs,
-                             iterations, anderson, energies):
-    """The loop of :func:`solver_solve` through :func:`_soft_iterations`, the running products
-    ``edges`` and ``rhs`` updated as their own calls would leave them. Returns Y, rotated, e."""
+def _compiled_iterations(data, targets, soft, rhs0, Q, Y, rotated, e, quaternions, edges, rhs,
+                         iterations, anderson, energies):
+    """:func:`_iterations` through :func:`_soft_iterations` (soft constraints: ``Q`` is not
+    needed), the running products ``edges`` and ``rhs`` left as their own calls would leave
+    them. Returns Y, rotated, e."""
     if rhs.x is None:
         rhs(rotated)  # its first product is float64, as the loop's first call would make it
     out = np.empty(max(iterations, 1))
@@ -757,7 +786,7 @@ def _soft_iterations(H_inv, G32, GtW32, rest, targets, weights, Q_energy, L_T, s
     operations in the same order as its Python loop (:class:`_RunningProduct`,
     :func:`_global_step`, :class:`AndersonHistory`, :func:`_local`), so the same result to the
     bit (``tests/test_solver.py``), without the loop's few dozen numpy and dispatch calls an
-    iteration (0.3-0.4 ms of a 2 ms solve on the armadillo). ``rhs_current``: ``rhs_value``
+    iteration (0.2-0.3 ms of the armadillo's 1.7-2.0 ms solve of 10 iterations). ``rhs_current``: ``rhs_value``
     already holds the product of ``rotated``. Returns Y, rotated, e and the running products'
     values and points."""
     K = Y.shape[0]
@@ -890,29 +919,9 @@ def solver_solve(data, targets, Q, X0, iterations=10, quaternions=None, energies
         rotated, e = _local(data, targets, soft, Y, edges(Y), quaternions)
         if carry is not None:
             carry.solves = 0
-    if _compiled_iterations_apply(data, edges, rhs):
-        Y, rotated, e = _run_compiled_iterations(data, targets, soft, rhs0, Y, rotated, e, quaternions,
-                                                 edges, rhs, int(iterations), int(anderson), energies)
-        iterations = 0  # done: the loop below is the reference for the other cases
-    history = AndersonHistory(anderson)
-    for _ in range(int(iterations)):
-        g = _global_step(data, rhs(rotated) + rhs0, Q)
-        Gg = edges(g)
-        accelerated = history.extrapolate(g.reshape(-1), (g - Y).reshape(-1), Gg.reshape(-1))
-        accepted = False
-        if accelerated is not None:
-            Y_acc, GY_acc = accelerated[0].reshape(Y.shape), accelerated[1].reshape(Gg.shape)
-            q_try = quaternions.copy()
-            rotated_acc, e_acc = _local(data, targets, soft, Y_acc, GY_acc, q_try)
-            if e_acc < e:  # the safeguard: an accelerated step must lower the energy
-                Y, rotated, e = Y_acc, rotated_acc, e_acc
-                quaternions[:] = q_try
-                accepted = True
-        if not accepted:
-            Y = g
-            rotated, e = _local(data, targets, soft, Y, Gg, quaternions)
-        if energies is not None:
-            energies.append(e)
+    iterate = _compiled_iterations if _compiled_iterations_apply(data, edges, rhs) else _iterations
+    Y, rotated, e = iterate(data, targets, soft, rhs0, Q, Y, rotated, e, quaternions, edges, rhs,
+                            int(iterations), int(anderson), energies)
     X = Y.copy()  # Y itself may be the last point of a running product, kept in the carry
     X[:3, :3] += np.eye(3)
     if carry is not None:
