@@ -29,7 +29,8 @@ class EditorHandle:
     transform : (4, 4) float64 array
         Target of a region vertex p is ``transform @ [p, 1]``.
     anchor : bool
-        An anchor holds its vertices at the identity and has no gizmo.
+        An anchor holds its vertices where its transform puts them, where they were when it
+        was pinned, and has no gizmo.
     name : str
     uid : int
         Stable identity (keys and mirror links refer to it; indices change on delete).
@@ -58,8 +59,9 @@ class EditorHandle:
         return np.asarray(G, dtype=np.float64) @ G0inv
 
     def effective_transform(self):
-        """What the solver gets: the identity for an anchor."""
-        return np.eye(4) if self.anchor else self.transform
+        """What the solver gets: the transform, frozen while the handle is an anchor (pinning a
+        moved handle holds its vertices where they are)."""
+        return self.transform
 
 
 @dataclass

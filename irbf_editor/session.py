@@ -21,8 +21,11 @@ from .document import Document, EditorHandle, Key, mesh_hash
 
 log = logging.getLogger("irbf_editor")
 
-SESSION_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+SESSION_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
+#: Before version 3 an anchor held its vertices at rest whatever its transform: such an
+#: anchor loads with the identity, so that the session shows the pose it saved.
+ANCHORS_AT_REST_BEFORE = 3
 
 
 # ---------------------------------------------------------------------- document <-> dict
@@ -42,7 +45,7 @@ def _matrix(value, where):
     return T
 
 
-def _handle_from_dict(item, k, n_vertices, V, where):
+def _handle_from_dict(item, k, n_vertices, V, where, version=SESSION_VERSION):
     label = f"{where}: handle {k}"
     if not isinstance(item, dict) or "vertices" not in item:
         raise IRBFError(f"{label} needs a 'vertices' list")
@@ -56,9 +59,11 @@ def _handle_from_dict(item, k, n_vertices, V, where):
     if center.shape != (3,) or not np.all(np.isfinite(center)):
         raise IRBFError(f"{label}: center must be three finite numbers")
     mirror = item.get("mirror")
-    return EditorHandle(vertices=vertices, center=center,
-                        transform=_matrix(item.get("transform", np.eye(4).tolist()), label),
-                        anchor=bool(item.get("anchor", False)),
+    anchor = bool(item.get("anchor", False))
+    transform = _matrix(item.get("transform", np.eye(4).tolist()), label)
+    if anchor and version < ANCHORS_AT_REST_BEFORE:
+        transform = np.eye(4)
+    return EditorHandle(vertices=vertices, center=center, transform=transform, anchor=anchor,
                         name=str(item.get("name", f"handle {k + 1}")),
                         uid=int(item.get("uid", k + 1)),
                         mirror=None if mirror is None else int(mirror))
@@ -109,7 +114,9 @@ def document_from_dict(data, V, where):
         raise IRBFError(f"{where}: bad parameters ({exc})") from None
     except IRBFError as exc:
         raise IRBFError(f"{where}: {exc}") from None
-    handles = [_handle_from_dict(item, k, n, V, where) for k, item in enumerate(data.get("handles", []))]
+    version = int(data.get("version", SESSION_VERSION))
+    handles = [_handle_from_dict(item, k, n, V, where, version)
+               for k, item in enumerate(data.get("handles", []))]
     if len({h.uid for h in handles}) != len(handles):
         raise IRBFError(f"{where}: two handles share a uid")
     keys = []
@@ -126,7 +133,7 @@ def document_from_dict(data, V, where):
     keys.sort(key=lambda key: key.time)
     poses = {}
     for name, items in (data.get("poses") or {}).items():
-        poses[str(name)] = [_handle_from_dict(item, k, n, V, f"{where}: pose '{name}'")
+        poses[str(name)] = [_handle_from_dict(item, k, n, V, f"{where}: pose '{name}'", version)
                             for k, item in enumerate(items)]
     symmetry = data.get("symmetry")
     if symmetry is not None:

@@ -50,6 +50,24 @@ def test_drag_moves_the_handle_and_keeps_the_anchor(model):
     assert model.stats["constraint_error"] < 0.005 and model.stats["solve_ms"] > 0
 
 
+def test_pinning_a_moved_handle_holds_it_where_it_is(model):
+    # P on a dragged handle: its vertices stay where the drag put them, and the pose with
+    # them; freeing it changes nothing either, and its gizmo drags it on from there.
+    k = pose(model)
+    moved = model.posed.copy()
+    model.set_anchor(k, True)
+    model.settle()
+    assert model.handles[k].anchor
+    assert np.abs(model.posed - moved).max() < 1e-4
+    model.set_anchor(k, False)
+    model.settle()
+    assert np.abs(model.posed - moved).max() < 1e-4
+    model.undo()
+    model.undo()
+    model.settle()
+    assert np.abs(model.posed - moved).max() < 1e-4 and not model.handles[k].anchor
+
+
 def test_undo_redo_of_drag_add_delete_and_parameters(model):
     k = pose(model)
     moved = model.posed.copy()

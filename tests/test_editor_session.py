@@ -74,6 +74,28 @@ def test_version_1_sessions_still_load(fork, tmp_path):
     assert doc.next_uid == 2 and doc.keys == [] and doc.symmetry is None
 
 
+def test_an_anchor_saved_before_version_3_loads_at_rest(fork, tmp_path):
+    # Before version 3 an anchor held its vertices at rest whatever its transform (pinning a
+    # moved handle dropped its move); such a session loads with the identity, so it shows the
+    # pose it saved. A version 3 anchor keeps its transform.
+    path, V, F = fork
+    from irbf_editor.document import mesh_hash
+
+    T = np.eye(4)
+    T[2, 3] = 0.25
+    item = {"name": "h", "uid": 1, "vertices": [3, 4], "center": V[[3, 4]].mean(0).tolist(),
+            "transform": T.tolist(), "anchor": True}
+    for version, expected in ((2, np.eye(4)), (3, T)):
+        data = {"version": version, "mesh": str(path), "mesh_sha256": mesh_hash(V, F),
+                "params": IRBFParams().to_dict(), "handles": [item], "sphere_scales": [],
+                "poses": {"p": [item]}}
+        f = tmp_path / f"v{version}.json"
+        f.write_text(json.dumps(data))
+        _, _, _, doc, _ = session.read_session(f)
+        assert doc.handles[0].anchor and np.array_equal(doc.handles[0].transform, expected)
+        assert np.array_equal(doc.poses["p"][0].transform, expected)
+
+
 def test_a_fine_width_saved_before_the_gap_rule_keeps_a_fine_function_at_every_centre(fork, tmp_path):
     # Sessions written before fine_gap existed had the fine block at every centre: they load
     # with fine_gap 0, so the pose they saved is the pose they show. New sessions keep theirs.
