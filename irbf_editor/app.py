@@ -31,6 +31,27 @@ log = logging.getLogger("irbf_editor")
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
+def is_demo_path(path):
+    """Whether ``path`` is one of the demo meshes (they are modelled z-up)."""
+    if not path:
+        return False
+    try:
+        resolved = Path(path).resolve()
+    except OSError:
+        return False
+    return any(resolved == p.resolve() for p in (ASSETS / "creature.obj", ASSETS / "tuning_fork.obj",
+                                                 cache_dir() / "creature.obj",
+                                                 cache_dir() / "tuning_fork.obj"))
+
+
+def set_scene_axes(demo):
+    """The demos open z-up, facing -y; other meshes with Polyscope's default, y up."""
+    import polyscope as ps
+
+    ps.set_up_dir("z_up" if demo else "y_up")
+    ps.set_front_dir("neg_y_front" if demo else "z_front")
+
+
 def demo_mesh_path(name="creature"):
     """Path of a demo mesh in assets/, made by the project's code if it is not there."""
     path = ASSETS / f"{name}.obj"
@@ -101,6 +122,7 @@ class EditorView:
         self._drawn_pose = -1
         self.centers_field = model.params.n_centers
         self.layout = window.layout(*window.FALLBACK_SIZE)
+        self.demo_axes = None         # the scene's axes are a demo's (z-up); set on each new mesh
 
     # ------------------------------------------------------------------ scene
     def _sync_scene(self, pose_changed=False):
@@ -126,6 +148,10 @@ class EditorView:
             self._colors_key = None
             self.drawn_version = -1
             self._drawn_pose = -1
+            demo = is_demo_path(m.mesh_path)
+            if demo != self.demo_axes:  # a mesh after a demo is y-up again, a demo z-up
+                set_scene_axes(demo)
+                self.demo_axes = demo
             self.frame_shape(reset_orientation=True)
         d = m.deformer
         if d is not None and (self.trackers is None or self.trackers[0] is not d):
@@ -695,9 +721,8 @@ def build(argv=None, backend=None):
         ps.set_max_fps(-1)
         view.min_frame_s = 1.0 / int(args.max_fps)
     path = args.path or str(demo_mesh_path("creature" if args.demo == "creature" else "tuning_fork"))
-    if not args.path:
-        ps.set_up_dir("z_up")
-        ps.set_front_dir("neg_y_front")
+    view.demo_axes = is_demo_path(path)
+    set_scene_axes(view.demo_axes)
     view.fields["open"] = path
     try:
         model.open_path(path)

@@ -220,3 +220,26 @@ def test_brush_and_comparison_are_drawn(view):
     view.set_compare(None)
     ticks(2)
     assert not ps.has_surface_mesh("compare")
+
+
+def test_a_mesh_opened_after_a_demo_stands_y_up(egl, tmp_path):
+    # The demos are modelled z-up; any other mesh opens with Polyscope's default, y up, also
+    # when it follows a demo in the same window (it lay on its side), and a demo after it is
+    # z-up again.
+    from irbf_editor.app import build, demo_mesh_path
+
+    v = build(["--no-cache", "--demo", "fork"], backend="openGL3_egl")
+    v.model.wait()
+    ticks(2)
+    assert (ps.get_up_dir(), ps.get_front_dir()) == ("z_up", "neg_y_front")
+    V, F = tuning_fork(subdivisions=2)
+    other = tmp_path / "statue.obj"
+    save_mesh(other, V, F)
+    v.model.open_path(str(other))
+    v.model.wait()
+    ticks(2)
+    assert (ps.get_up_dir(), ps.get_front_dir()) == ("y_up", "z_front")
+    v.model.open_path(str(demo_mesh_path("tuning_fork")))
+    v.model.wait()
+    ticks(2)
+    assert ps.get_up_dir() == "z_up"
