@@ -161,6 +161,12 @@ def save_mesh(path, V, F, overwrite=True):
 
     path = Path(path)
     ext = file_extension(path)
+    if path.is_dir():
+        raise IRBFError(f"{path}: is a folder; give a file name (ending in one of: "
+                        + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
+    if not ext:
+        raise IRBFError(f"{path}: no extension; add one of: "
+                        + ", ".join("." + e for e in MESH_EXTENSIONS))
     if ext not in MESH_EXTENSIONS:
         raise IRBFError(f"{path}: cannot write '.{ext}' (use one of: "
                         + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")

@@ -8,9 +8,11 @@ The view never writes the model's fields: every action is a model command.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import os
 import sys
+import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -706,11 +708,12 @@ def build(argv=None, backend=None):
         ps.set_use_prefs_file(False)  # no .polyscope.ini / imgui.ini in the working folder
         ps.set_window_size(*window.initial_window_size(window.screen_size(),
                                                        window.load_window_prefs()))
-        if backend is None:
-            ps.init()
-        else:
-            ps.set_allow_headless_backends(True)
-            ps.init(backend)
+        with native_output_held():  # a failed start prints its own lines: one of ours instead
+            if backend is None:
+                ps.init()
+            else:
+                ps.set_allow_headless_backends(True)
+                ps.init(backend)
     ps.set_program_name("irbf-editor")
     ps.set_build_default_gui_panels(False)
     ps.set_ground_plane_mode("shadow_only")
@@ -735,6 +738,47 @@ def build(argv=None, backend=None):
     return view
 
 
+@contextlib.contextmanager
+def native_output_held():
+    """Hold what native code writes to standard output and error in the block (Polyscope's
+    messages as it starts a window), and write it out afterwards only if the block succeeds:
+    a window that cannot open is then one line of ours (:func:`window_error`), not five of
+    Polyscope's before it."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    held = tempfile.TemporaryFile()
+    try:
+        os.dup2(held.fileno(), 1)
+        os.dup2(held.fileno(), 2)
+        failed = True
+        try:
+            yield
+            failed = False
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            if not failed:
+                held.seek(0)
+                sys.stderr.write(held.read().decode(errors="replace"))
+                sys.stderr.flush()
+    finally:
+        for fd in saved:
+            os.close(fd)
+        held.close()
+
+
+def window_error(exc, environ=os.environ):
+    """The one line saying why no window could open."""
+    text = str(exc)
+    if "backend" not in text and "glfw" not in text.lower():
+        return f"cannot open a window: {text.splitlines()[0][:160]}"
+    display = environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")
+    if not display:
+        return "cannot open a window: no display (DISPLAY is not set)"
+    return f"cannot open a window on display '{display}' (is an X server running there?)"
+
+
 def main(argv=None):
     setup_logging()
     try:
@@ -743,9 +787,7 @@ def main(argv=None):
         sys.stderr.write(f"irbf-editor: error: {exc}\n")
         return 2
     except RuntimeError as exc:
-        reason = "no display (is DISPLAY set?)" if "backend" in str(exc) or "glfw" in str(exc).lower() \
-            else str(exc).splitlines()[0][:160]
-        sys.stderr.write(f"irbf-editor: error: cannot open a window: {reason}\n")
+        sys.stderr.write(f"irbf-editor: error: {window_error(exc)}\n")
         sys.stderr.flush()
         # Polyscope's own exit hook would add a traceback about its failed initialisation.
         os._exit(2)

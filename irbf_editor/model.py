@@ -94,10 +94,8 @@ class EditorModel:
         self._stretch = None        # VertexStretch of the mesh
         self.status = ""
         self.error = ""
-        self.stats = {"solve_ms": 0.0, "eval_ms": 0.0, "step_ms": 0.0, "worst_step_ms": 0.0,
-                      "energy": 0.0, "constraint_error": 0.0}
         self.clock = clock
-        self.frame_times = FrameTimes(clock=clock)
+        self._reset_stats()
         self._pending_scales = None
         self._settle = 0
         self._handles_changed = True
@@ -205,6 +203,7 @@ class EditorModel:
     def _set_mesh(self, V, F, path, obj=None):
         from irbf_core import PoseObject
 
+        self._reset_stats()  # the last mesh's step times, energy and error are not this one's
         self.mesh_path = path
         self.V, self.F = V, F
         self.object = obj if obj is not None else PoseObject("mesh", V, F, path=str(path))
@@ -1203,11 +1202,18 @@ class EditorModel:
         self._solve_compare(True)
         return True
 
+    def _reset_stats(self):
+        """The Stats panel's numbers of no pose yet (a new mesh starts from these)."""
+        self.stats = {"solve_ms": 0.0, "eval_ms": 0.0, "step_ms": 0.0, "worst_step_ms": 0.0,
+                      "energy": 0.0, "constraint_error": 0.0}
+        self.frame_times = FrameTimes(clock=self.clock)
+
     def update_stats(self):
         """Energy and constraint error of the current pose (not every frame: they cost)."""
         d = self.deformer
         self.stats["worst_step_ms"] = self.frame_times.worst()
         if d is None or not self.doc.handles or self.posed is None:
+            self.stats["energy"] = self.stats["constraint_error"] = 0.0
             return
         self.stats["energy"] = d.energy()
         posed = self._precise_posed()
@@ -1250,8 +1256,7 @@ class EditorModel:
         write()
         self.pending_save = None
         self.save_log.append(saving.record(kind, path))
-        log.info("saved %s: %s", kind, path)
-        self._say(f"saved {kind} {path}")
+        self._say(f"saved {kind}: {path}")  # the status line and the log, once
         return "saved"
 
     def confirm_save(self):

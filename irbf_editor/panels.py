@@ -148,13 +148,14 @@ def status_lines(view):
         psim.ProgressBar(float(fraction), (-1, 0), f"{stage} {100 * fraction:.0f}%")
 
 
-def path_field(view, name, hint):
-    """A full-width text field for a path (its content is view state). A click selects the
-    whole path, so what is typed replaces it; returns True when Enter is pressed in it."""
+def path_field(view, name, hint, width=-1):
+    """A text field for a path (its content is view state), full width or ``width`` as
+    ImGui's item widths. A click selects the whole path, so what is typed replaces it;
+    returns True when Enter is pressed in it."""
     import polyscope.imgui as psim
 
     flags = psim.ImGuiInputTextFlags_AutoSelectAll | psim.ImGuiInputTextFlags_EnterReturnsTrue
-    psim.PushItemWidth(-1)
+    psim.PushItemWidth(width)
     entered, view.fields[name] = psim.InputTextWithHint(f"##{name}", hint, view.fields[name], flags)
     psim.PopItemWidth()
     return bool(entered)
@@ -588,10 +589,8 @@ def timeline_panel(view):
     psim.SameLine()
     psim.TextUnformatted(f"{len(doc.keys)} keys")
     stem = m.stem() if m.V is not None else "mesh"
-    psim.PushItemWidth(-150)
-    _, view.fields["animation"] = psim.InputTextWithHint(
-        "##animation", f"{stem}-animation.glb, or NAME_%04d.obj for a sequence", view.fields["animation"])
-    psim.PopItemWidth()
+    entered = path_field(view, "animation", f"{stem}-animation.glb, or NAME_%04d.obj for a sequence",
+                         width=-150)
     psim.SameLine()
-    if psim.Button("Export animation"):
+    if psim.Button("Export animation") or entered:
         try_command(m, m.export_animation, view.fields["animation"] or None)

@@ -68,6 +68,19 @@ def test_pinning_a_moved_handle_holds_it_where_it_is(model):
     assert np.abs(model.posed - moved).max() < 1e-4 and not model.handles[k].anchor
 
 
+def test_a_new_mesh_starts_with_empty_stats(model, fork_file):
+    # The Stats panel showed the last mesh's energy, constraint error and step times next to
+    # the new mesh's vertex count.
+    pose(model)
+    model.update_stats()
+    assert model.stats["energy"] > 0 and model.stats["step_ms"] > 0
+    model.open_mesh(fork_file)
+    assert model.stats["energy"] == 0 and model.stats["constraint_error"] == 0
+    assert model.stats["step_ms"] == 0 and model.frame_times.worst() == 0
+    model.update_stats()
+    assert model.stats["energy"] == 0
+
+
 def test_undo_redo_of_drag_add_delete_and_parameters(model):
     k = pose(model)
     moved = model.posed.copy()

@@ -30,6 +30,14 @@ def test_save_refuses_to_overwrite_when_asked(tmp_path):
         save_mesh(path, V, F, overwrite=False)
 
 
+def test_a_save_to_a_folder_or_without_extension_says_which(tmp_path):
+    V, F = capsule(count=(6, 6))
+    with pytest.raises(IRBFError, match="is a folder; give a file name"):
+        save_mesh(tmp_path, V, F)
+    with pytest.raises(IRBFError, match="no extension; add one of: .obj"):
+        save_mesh(tmp_path / "posed", V, F)
+
+
 def test_validation_messages():
     V, F = capsule(count=(6, 6))
     with pytest.raises(IRBFError, match="no triangles"):

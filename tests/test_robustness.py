@@ -205,11 +205,16 @@ def test_a_mesh_of_two_million_vertices_works(tmp_path):
 
 
 def test_editor_without_a_display_says_so_in_one_line():
+    # The whole output is one line (Polyscope's own messages of the failed start are held
+    # back), and it says whether no display is set or the one set does not answer.
     import os
 
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    p = subprocess.run([sys.executable, "-m", "irbf_editor"], capture_output=True, text=True,
-                       cwd=ROOT, env=env, timeout=120)
-    ours = [line for line in (p.stdout + p.stderr).splitlines() if not line.startswith("[polyscope]")]
-    assert p.returncode == 2
-    assert ours == ["irbf-editor: error: cannot open a window: no display (is DISPLAY set?)"], ours
+    for display, expected in ((None, "cannot open a window: no display (DISPLAY is not set)"),
+                              (":4321", "cannot open a window on display ':4321' "
+                                        "(is an X server running there?)")):
+        p = subprocess.run([sys.executable, "-m", "irbf_editor"], capture_output=True, text=True,
+                           cwd=ROOT, env=env if display is None else {**env, "DISPLAY": display},
+                           timeout=120)
+        assert p.returncode == 2
+        assert (p.stdout + p.stderr).splitlines() == [f"irbf-editor: error: {expected}"], p.stderr
