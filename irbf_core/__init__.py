@@ -17,7 +17,7 @@ from .distances import DISTANCE_LABELS, DISTANCE_METHODS
 from .errors import Cancelled, IRBFError
 from .flat import flat_plane, is_flat, planar_axes
 from .export import (frame_path, is_sequence_pattern, read_glb_animation, write_glb,
-                     write_sequence)
+                     plural, stale_frames, write_sequence)
 from .handles import Handle, load_pose_json, load_sel_def, save_pose_json
 from .mesh_io import atomic_write, load_mesh, mesh_hash, save_mesh
 from .metrics import VertexStretch, neighbour_edges, neighbour_stretch
@@ -44,7 +44,7 @@ __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_m
            "part_at", "detect_symmetry", "mirror_map", "mirror_plane", "mirror_region",
            "reflect_points", "reflect_transform", "interpolate", "nudge", "transform_fields",
            "transform_from_fields", "Animation", "bake", "load_keys_json", "write_glb",
-           "write_sequence", "read_glb_animation", "is_sequence_pattern", "frame_path",
+           "write_sequence", "stale_frames", "plural", "read_glb_animation", "is_sequence_pattern", "frame_path",
            "PoseObject", "load_object", "load_attachment", "save_object", "deformer_for",
            "posed_normals", "shape_ratios", "evaluate_anywhere", "attachment_tracker",
            "attached_normals", "outside_rule", "CloudGraph", "neighbour_edges",

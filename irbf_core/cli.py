@@ -100,9 +100,10 @@ def _add_animate_parser(sub, defaults):
 def cmd_animate(args):
     from .animation import bake, load_keys_json
     from .deformer import Deformer, IRBFParams
-    from .export import is_sequence_pattern, write_glb, write_sequence
+    from .export import is_sequence_pattern, plural, write_glb, write_sequence
     from .handles import Handle
     from .mesh_io import load_mesh
+    from .objects import object_kind
 
     out = Path(args.output)
     sequence = is_sequence_pattern(out)
@@ -112,6 +113,10 @@ def cmd_animate(args):
         raise IRBFError(f"{out}: is the input mesh; choose another output")
     if not out.parent.resolve().is_dir():  # before the work, not after it
         raise IRBFError(f"{out}: folder {out.parent} does not exist")
+    kind = object_kind(args.mesh)
+    if kind != "mesh":
+        raise IRBFError(f"{args.mesh}: a {'point cloud' if kind == 'cloud' else 'tetrahedral mesh'};"
+                        " irbf animate animates a surface mesh (irbf pose poses this one)")
     timings = {}
     t = time.perf_counter()
     V, F = load_mesh(args.mesh)
@@ -142,7 +147,7 @@ def cmd_animate(args):
         from .mesh_io import atomic_write
         atomic_write(args.report, json.dumps(report, indent=2).encode())
     if not args.quiet:
-        sys.stderr.write(f"wrote {out}: {times.size} frames at {args.fps:g} fps "
+        sys.stderr.write(f"wrote {out}: {plural(times.size, 'frame')} at {args.fps:g} fps "
                          f"(precompute {timings['precompute']:.2f} s, bake {timings['bake']:.2f} s, "
                          f"write {timings['write']:.2f} s)\n")
     return 0

@@ -22,6 +22,11 @@ _ARRAY_BUFFER, _ELEMENT_ARRAY_BUFFER = 34962, 34963
 _GLB_MAGIC, _JSON_CHUNK, _BIN_CHUNK = 0x46546C67, 0x4E4F534A, 0x004E4942
 
 
+def plural(count, noun):
+    """``"1 frame"``, ``"3 frames"``: a count with its noun."""
+    return f"{count} {noun}" + ("" if count == 1 else "s")
+
+
 def is_sequence_pattern(path):
     """Whether ``path`` names a numbered sequence (``%d``, ``%04d`` or ``{frame}``)."""
     name = Path(path).name
@@ -37,7 +42,13 @@ def frame_path(pattern, k):
 
 
 def write_sequence(pattern, F, frames):
-    """Write frame k to ``frame_path(pattern, k)``; returns the paths."""
+    """Write frame k to ``frame_path(pattern, k)``; returns the paths.
+
+    The sequence replaces one written there before: the frames of the same pattern that follow
+    the last one written, as long as they run on without a gap, are removed (a shorter export
+    over a longer one left the longer one's last frames, a mixed animation). Their paths are
+    :func:`stale_frames` of the pattern before writing.
+    """
     from .mesh_io import save_mesh
 
     paths = []
@@ -45,7 +56,18 @@ def write_sequence(pattern, F, frames):
         path = frame_path(pattern, k)
         save_mesh(path, np.asarray(U, dtype=np.float64), F)
         paths.append(path)
+    for path in stale_frames(pattern, len(paths)):
+        path.unlink()
     return paths
+
+
+def stale_frames(pattern, count):
+    """The files of the frames ``count``, ``count + 1``, ... of a sequence pattern, up to the
+    first that does not exist: what a sequence of ``count`` frames leaves of a longer one."""
+    stale = []
+    while frame_path(pattern, count + len(stale)).is_file():
+        stale.append(frame_path(pattern, count + len(stale)))
+    return stale
 
 
 def _pad(data, fill=b"\x00"):

@@ -21,7 +21,7 @@ from irbf_core import (DISTANCE_LABELS, DISTANCE_METHODS, CloudGraph, Handle, IR
                        frame_path, geodesic_disc, grow_region, is_sequence_pattern, mirror_map, mirror_plane,
                        mirror_region, nudge, part_at, reflect_transform, save_pose_json,
                        shrink_region, transform_fields, transform_from_fields, write_glb,
-                       single_threaded, write_sequence)
+                       plural, single_threaded, stale_frames, write_sequence)
 
 from . import poses, saving, session, timeline
 from .document import Document, EditorHandle, documents_equal, mesh_hash, precompute_key
@@ -1408,11 +1408,15 @@ class EditorModel:
 
         def write():
             times, frames = self._bake(anim, fps)
+            replaced = ""
             if sequence:
+                stale = len(stale_frames(target, times.size))
                 write_sequence(target, F, frames)
+                if stale:
+                    replaced = f" (and removed the {plural(stale, 'frame')} the earlier export had after them)"
             else:
                 write_glb(target, F, V, frames, times, name=self.stem())
-            self._say(f"exported {times.size} frames")
+            self._say(f"exported {plural(times.size, 'frame')}{replaced}")
 
         if exists:
             self.pending_save = saving.PendingSave("animation", Path(target), write)

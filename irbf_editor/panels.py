@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from irbf_core import DISTANCE_LABELS, DISTANCE_METHODS, IRBFError, SAMPLING_METHODS
+from irbf_core import DISTANCE_LABELS, DISTANCE_METHODS, IRBFError, SAMPLING_METHODS, plural
 
 from . import colors, timeline
 from .keys import help_lines
@@ -324,6 +324,11 @@ def symmetry_section(view):
     if doc.symmetry is not None:
         n, d = doc.symmetry[:3], doc.symmetry[3]
         psim.TextWrapped(f"plane: n = ({n[0]:.3f}, {n[1]:.3f}, {n[2]:.3f}), d = {d:.4f}")
+        plane = tuple(float(x) for x in doc.symmetry)
+        if plane != view.fields.get("plane_of_document"):
+            # The fields show a plane the document takes (detected, loaded, undone); the user's
+            # edits stay until the document's plane changes.
+            view.fields["plane"] = view.fields["plane_of_document"] = plane
     changed, plane = psim.InputFloat4("n, d", tuple(view.fields["plane"]))
     if changed:
         view.fields["plane"] = tuple(plane)
@@ -553,11 +558,16 @@ def timeline_panel(view):
     span = max(2.0, end * 1.25)
     if psim.Button("Stop" if m.playing else "Play"):
         try_command(m, m.toggle_play)
-    for label, fn in (("|<", lambda: m.jump_key(-1)), ("<", lambda: m.step_frame(-1)),
-                      (">", lambda: m.step_frame(+1)), (">|", lambda: m.jump_key(+1))):
+    # "|<" and ">|" read as start and end; these buttons go to the neighbouring key.
+    for label, tip, fn in (("< key", "the previous key (Down)", lambda: m.jump_key(-1)),
+                           ("<", "the previous frame", lambda: m.step_frame(-1)),
+                           (">", "the next frame", lambda: m.step_frame(+1)),
+                           ("key >", "the next key (Up)", lambda: m.jump_key(+1))):
         psim.SameLine()
         if psim.Button(label):
             try_command(m, fn)
+        if psim.IsItemHovered():
+            psim.SetTooltip(tip)
     psim.SameLine()
     psim.PushItemWidth(-1)
     changed, t = psim.SliderFloat("##time", float(doc.time), 0.0, float(span),
@@ -587,7 +597,7 @@ def timeline_panel(view):
         try_command(m, m.set_fps, fps)
     psim.PopItemWidth()
     psim.SameLine()
-    psim.TextUnformatted(f"{len(doc.keys)} keys")
+    psim.TextUnformatted(plural(len(doc.keys), "key"))
     stem = m.stem() if m.V is not None else "mesh"
     entered = path_field(view, "animation", f"{stem}-animation.glb, or NAME_%04d.obj for a sequence",
                          width=-150)

@@ -96,3 +96,15 @@ def test_output_must_be_glb_or_a_pattern(fork_keys, tmp_path):
     _, mesh, keys, *_ = fork_keys
     code, _, err = run("animate", mesh, "--keys", keys, "--quiet", "-o", tmp_path / "a.obj")
     assert code == 2 and "a.obj" in err and "%04d" in err
+
+
+def test_a_point_cloud_is_refused_in_one_line_that_says_why(fork_keys, tmp_path):
+    # A cloud is posed (irbf pose) but not animated: the line says so, rather than calling
+    # .xyz an unsupported extension or a faceless PLY a surface with no triangles.
+    _, mesh, keys, V, *_ = fork_keys
+    cloud = tmp_path / "points.xyz"
+    np.savetxt(cloud, V)
+    code, _, err = run("animate", cloud, "--keys", keys, "--quiet", "-o", tmp_path / "a.glb")
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1, err
+    assert "points.xyz: a point cloud; irbf animate animates a surface mesh" in lines[0], err

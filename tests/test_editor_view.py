@@ -243,3 +243,22 @@ def test_a_mesh_opened_after_a_demo_stands_y_up(egl, tmp_path):
     v.model.wait()
     ticks(2)
     assert ps.get_up_dir() == "z_up"
+
+
+def test_the_plane_fields_show_the_detected_plane(view):
+    # After Detect the n, d fields showed the default plane, and Use this plane then replaced
+    # the detected plane with it. The fields follow each plane the document takes.
+    m = view.model
+    view.expand_all = True
+    m.detect_symmetry()
+    ticks(2)
+    detected = tuple(m.doc.symmetry)
+    assert np.allclose(view.fields["plane"], detected)
+    m.set_symmetry_plane(*(lambda p: (p[:3], p[3]))(view.fields["plane"]))  # Use this plane
+    assert np.allclose(m.doc.symmetry, detected, atol=1e-6)
+    m.set_symmetry_plane([0.0, 0.0, 1.0], 0.1)
+    ticks(2)
+    assert np.allclose(view.fields["plane"], m.doc.symmetry)
+    m.undo()
+    ticks(2)
+    assert np.allclose(view.fields["plane"], detected, atol=1e-6)

@@ -8,7 +8,7 @@ import pytest
 
 from irbf_core import IRBFError, load_mesh, tuning_fork
 from irbf_core.export import (frame_path, glb_bytes, is_sequence_pattern, read_glb_animation,
-                              write_glb, write_sequence)
+                              stale_frames, write_glb, write_sequence)
 
 
 def frames_of(V, count=5):
@@ -46,6 +46,21 @@ def test_numbered_sequences(tmp_path):
     U, F2 = load_mesh(paths[2])
     assert np.allclose(U, frames_of(V, 3)[2], atol=1e-5) and np.array_equal(F2, F)
     assert frame_path("x{frame:02d}.obj", 7).name == "x07.obj"
+
+
+def test_a_shorter_sequence_replaces_a_longer_one(tmp_path):
+    # Exported again with fewer frames (a lower fps), the pattern must hold the new animation
+    # only: the earlier export's frames after the new last one go, up to the first gap (files
+    # after a gap are not part of that run and stay).
+    V, F = tuning_fork(subdivisions=1)
+    pattern = tmp_path / "s_%02d.obj"
+    write_sequence(pattern, F, frames_of(V, 6))
+    keep = tmp_path / "s_09.obj"
+    keep.write_text("not a frame of that run")
+    assert [p.name for p in stale_frames(pattern, 2)] == ["s_02.obj", "s_03.obj", "s_04.obj", "s_05.obj"]
+    write_sequence(pattern, F, frames_of(V, 2))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s_00.obj", "s_01.obj", "s_09.obj"]
+    assert stale_frames(pattern, 2) == []
 
 
 BLENDER_SCRIPT = r'''
