@@ -161,15 +161,13 @@ def save_mesh(path, V, F, overwrite=True):
 
     path = Path(path)
     ext = file_extension(path)
+    choices = ", ".join("." + e for e in MESH_EXTENSIONS)
     if path.is_dir():
-        raise IRBFError(f"{path}: is a folder; give a file name (ending in one of: "
-                        + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
+        raise IRBFError(f"{path}: is a folder; give a file name (ending in one of: {choices})")
     if not ext:
-        raise IRBFError(f"{path}: no extension; add one of: "
-                        + ", ".join("." + e for e in MESH_EXTENSIONS))
+        raise IRBFError(f"{path}: no extension; add one of: {choices}")
     if ext not in MESH_EXTENSIONS:
-        raise IRBFError(f"{path}: cannot write '.{ext}' (use one of: "
-                        + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
+        raise IRBFError(f"{path}: cannot write '.{ext}' (use one of: {choices})")
     if path.exists() and not overwrite:
         raise IRBFError(f"{path}: exists already; choose another name or allow overwriting")
     mesh = trimesh.Trimesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64),

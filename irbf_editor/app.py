@@ -33,6 +33,15 @@ log = logging.getLogger("irbf_editor")
 ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 
+#: The demo meshes, by name (:func:`demo_mesh_path`).
+DEMO_NAMES = ("creature", "tuning_fork")
+
+
+def demo_locations(name):
+    """Where demo ``name`` is: the repository's assets, else the copy made in the cache."""
+    return ASSETS / f"{name}.obj", cache_dir() / f"{name}.obj"
+
+
 def is_demo_path(path):
     """Whether ``path`` is one of the demo meshes (they are modelled z-up)."""
     if not path:
@@ -41,9 +50,7 @@ def is_demo_path(path):
         resolved = Path(path).resolve()
     except OSError:
         return False
-    return any(resolved == p.resolve() for p in (ASSETS / "creature.obj", ASSETS / "tuning_fork.obj",
-                                                 cache_dir() / "creature.obj",
-                                                 cache_dir() / "tuning_fork.obj"))
+    return any(resolved == p.resolve() for name in DEMO_NAMES for p in demo_locations(name))
 
 
 def set_scene_axes(demo):
@@ -56,12 +63,11 @@ def set_scene_axes(demo):
 
 def demo_mesh_path(name="creature"):
     """Path of a demo mesh in assets/, made by the project's code if it is not there."""
-    path = ASSETS / f"{name}.obj"
+    path, out = demo_locations(name)
     if path.exists():
         return path
     from irbf_core import creature, save_mesh, tuning_fork
 
-    out = cache_dir() / f"{name}.obj"
     if not out.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
         V, F = creature() if name == "creature" else tuning_fork(subdivisions=4)

@@ -58,11 +58,6 @@ class EditorHandle:
         G0inv[:3, 3] = -self.center
         return np.asarray(G, dtype=np.float64) @ G0inv
 
-    def effective_transform(self):
-        """What the solver gets: the transform, frozen while the handle is an anchor (pinning a
-        moved handle holds its vertices where they are)."""
-        return self.transform
-
 
 @dataclass
 class Key:

@@ -1159,14 +1159,14 @@ class EditorModel:
             d.set_handles(self._solver_handles())
             c["topology"] = False
         else:
-            d.set_handle_transforms([h.effective_transform() for h in self.doc.handles])
+            d.set_handle_transforms([h.transform for h in self.doc.handles])
         d.solve(self.iterations_per_frame)
         self.compare_posed = d.display_vertices()
         self.compare_version += 1
 
     # ------------------------------------------------------------------ the frame
     def _solver_handles(self):
-        return [Handle(h.vertices, h.effective_transform()) for h in self.doc.handles]
+        return [Handle(h.vertices, h.transform) for h in self.doc.handles]
 
     def step(self):
         """One frame of work: install finished precomputations, solve if anything moved.
@@ -1185,7 +1185,7 @@ class EditorModel:
                 d.set_handles(self._solver_handles())
                 self._handles_changed = False
             else:
-                d.set_handle_transforms([h.effective_transform() for h in self.doc.handles])
+                d.set_handle_transforms([h.transform for h in self.doc.handles])
             d.solve(self.iterations_per_frame)
             t1 = time.perf_counter()
             self.posed = d.display_vertices()
@@ -1219,7 +1219,7 @@ class EditorModel:
         posed = self._precise_posed()
         worst = 0.0
         for h in self.doc.handles:
-            T = h.effective_transform()
+            T = h.transform
             target = self.V[h.vertices] @ T[:3, :3].T + T[:3, 3]
             worst = max(worst, float(np.linalg.norm(posed[h.vertices] - target, axis=1).max()))
         self.stats["constraint_error"] = worst / self.diagonal()
@@ -1387,7 +1387,7 @@ class EditorModel:
         if not self.doc.handles:
             raise IRBFError("no handles to export")
         target = saving.save_target(path, self.save_folder, f"{self.stem()}-pose.json")
-        handles = [Handle(h.vertices, h.effective_transform(), name=h.name) for h in self.doc.handles]
+        handles = [Handle(h.vertices, h.transform, name=h.name) for h in self.doc.handles]
         return self._save("pose", target, lambda: save_pose_json(target, handles))
 
     def export_animation(self, path=None):
