@@ -155,7 +155,7 @@ def arap_tets(V, F, handles, iterations=100, tets=None):
 
 def load_corpus_mesh(name):
     """(V, F, handles or None) of a corpus entry: a shared mesh, ``survey/NAME`` (with its own
-    pose), or ``quadruped:SEED`` / ``head:SEED`` (generated)."""
+    pose), or ``quadruped:SEED`` / ``head:SEED`` / ``closed_head:SEED`` (generated)."""
     from irbf_core import load_mesh, load_sel_def
 
     if name.startswith("survey/"):
@@ -164,10 +164,13 @@ def load_corpus_mesh(name):
         return V, F, load_sel_def(DATA / "survey" / f"{model}.sel", DATA / "survey" / f"{model}.def",
                                   V.shape[0])
     if ":" in name:
-        from irbf_core.shapes import open_head, quadruped
+        from irbf_core.shapes import closed_head, open_head, quadruped
 
         kind, seed = name.split(":")
-        V, F = (quadruped if kind == "quadruped" else open_head)(int(seed))
+        make = {"quadruped": quadruped, "head": open_head, "closed_head": closed_head}
+        if kind not in make:
+            raise SystemExit(f"{name}: unknown generated shape (use {', '.join(make)}:SEED)")
+        V, F = make[kind](int(seed))
         return V, F, None
     V, F = load_mesh(DATA / "meshes" / name)
     return V, F, None

@@ -51,7 +51,7 @@ def main():
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--meshes", default="all", help="shared mesh file names and survey/NAME, or all")
-    ap.add_argument("--generated", default="", help="quadruped:SEED and head:SEED entries")
+    ap.add_argument("--generated", default="", help="quadruped:SEED, head:SEED (open) and closed_head:SEED entries")
     ap.add_argument("--methods", default="euclidean,fmm,heat,mvc")
     ap.add_argument("--poses", default=",".join(POSES))
     ap.add_argument("--iterations", type=int, default=200)

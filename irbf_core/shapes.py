@@ -306,14 +306,12 @@ def quadruped(seed=0, faces=20_000, leg_radius=None, tail_radius=None):
     return _implicit_at_feature(sdf, lo, hi, thinnest, faces)
 
 
-def open_head(seed=0, faces=15_000):
-    """A head on a neck cut open at the bottom (an open surface, like a scanned bust): a skull,
-    a jaw, a nose, ears and sometimes a long thin feature (a horn or an antenna), from ``seed``.
-    Returns (V, F) with a boundary loop where the neck is cut.
-    """
+def _head(seed, faces, neck_bottom, lo):
+    """The head of :func:`open_head` and :func:`closed_head` from ``seed``: the same draws,
+    the neck's capsule starting at height ``neck_bottom``, meshed in the box from ``lo``."""
     rng = np.random.default_rng(seed)
     skull = np.array([rng.uniform(0.45, 0.6), rng.uniform(0.4, 0.5), rng.uniform(0.5, 0.65)])
-    parts = [(np.array([0.0, 0.0, -0.9]), np.array([0.0, 0.0, -0.3]), rng.uniform(0.2, 0.3))]  # neck
+    parts = [(np.array([0.0, 0.0, neck_bottom]), np.array([0.0, 0.0, -0.3]), rng.uniform(0.2, 0.3))]  # neck
     jaw = np.array([0.25, 0.0, -0.35])
     parts.append((jaw, jaw + [0.3, 0.0, -0.05], rng.uniform(0.15, 0.22)))
     parts.append((np.array([0.4, 0.0, 0.0]), np.array([0.62, 0.0, -0.08]), rng.uniform(0.05, 0.09)))  # nose
@@ -325,19 +323,34 @@ def open_head(seed=0, faces=15_000):
         a = np.array([0.1, 0.0, 0.9 * skull[2]])
         parts.append((a, a + [rng.uniform(-0.2, 0.2), 0.0, rng.uniform(0.3, 0.6)], rng.uniform(0.025, 0.05)))
     thinnest = min(r for _, _, r in parts)
-    reach = _band(np.array([[-1.0, -1.0, -0.8], [1.0, 1.0, 1.5]]), thinnest)
+    box = np.array([lo, [1.0, 1.0, 1.5]])
+    reach = _band(box, thinnest)
 
     def sdf(X):
         d = np.linalg.norm(X / skull, axis=1) * skull.min() - skull.min()
         return _union_capsules(d, X, parts, 0.5, reach)
 
-    V, F = _implicit_at_feature(sdf, [-1.0, -1.0, -0.8], [1.0, 1.0, 1.5], thinnest, 3 * faces)
+    return _implicit_at_feature(sdf, box[0], box[1], thinnest, 3 * faces)
+
+
+def open_head(seed=0, faces=15_000):
+    """A head on a neck cut open at the bottom (an open surface, like a scanned bust): a skull,
+    a jaw, a nose, ears and sometimes a long thin feature (a horn or an antenna), from ``seed``.
+    Returns (V, F) with a boundary loop where the neck is cut.
+    """
+    V, F = _head(seed, faces, -0.9, [-1.0, -1.0, -0.8])
     keep = V[F].min(axis=1)[:, 2] > -0.7  # cut the neck open
     F = F[keep]
     used = np.unique(F)
     remap = np.full(V.shape[0], -1)
     remap[used] = np.arange(used.size)
     return decimate(V[used], remap[F], faces)
+
+
+def closed_head(seed=0, faces=15_000):
+    """The head of :func:`open_head` with the same ``seed`` on a shorter neck with a rounded
+    end: a closed surface, so that libigl's ARAP over tetrahedra can pose it beside IRBF."""
+    return decimate(*_head(seed, faces, -0.6, [-1.0, -1.0, -1.0]), faces, closed=True)
 
 
 #: The kinds of :func:`touching_parts`.
