@@ -101,6 +101,25 @@ def plane_view(model):
     return -R[2], R[1]
 
 
+
+def first_sphere_hit(origin, direction, centers, radii):
+    """Index of the first sphere (centres (nb, 3), radii (nb,)) that the ray ``origin +
+    t direction``, t >= 0, enters, or -1 (a ray starting inside a sphere meets it at once)."""
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / max(float(np.linalg.norm(d)), 1e-300)
+    oc = np.asarray(centers, dtype=np.float64) - np.asarray(origin, dtype=np.float64)
+    along = oc @ d
+    miss2 = np.einsum("ij,ij->i", oc, oc) - along ** 2
+    r2 = np.asarray(radii, dtype=np.float64) ** 2
+    hit = miss2 <= r2
+    entry = along - np.sqrt(np.maximum(r2 - miss2, 0.0))
+    hit &= along + np.sqrt(np.maximum(r2 - miss2, 0.0)) >= 0  # not wholly behind the camera
+    if not hit.any():
+        return -1
+    entry = np.where(hit, np.maximum(entry, 0.0), np.inf)
+    return int(np.argmin(entry))
+
+
 class EditorView:
     """Polyscope structures, gizmos and the panels for one :class:`EditorModel`."""
 
@@ -113,6 +132,7 @@ class EditorView:
         self.fields = {"open": "", "save": "", "session": "", "save_folder": "", "pose": "", "attach": "",
                        "pose_name": "", "animation": "", "plane": (0.0, 1.0, 0.0, 0.0)}
         self._pending = {}            # slider values not yet applied (applied on release)
+        self._sphere_drag = False     # a sphere scale slider is being dragged (one undo step)
         self.drawn_version = -1
         self.drawn_mesh = None
         self._colors_key = None
@@ -536,6 +556,10 @@ class EditorView:
             return
         if not (io.KeyShift or io.KeyAlt or io.KeyCtrl):
             return
+        if io.KeyCtrl and not (io.KeyShift or io.KeyAlt):
+            b = self.select_sphere_at(psim.GetMousePos())
+            log.debug("ctrl+click at %s: sphere %d", psim.GetMousePos(), b)
+            return
         hit = self._pick()
         log.debug("click at %s: %s", psim.GetMousePos(), None if hit is None else hit[0])
         if hit is None:
@@ -545,8 +569,23 @@ class EditorView:
             self.add_handle_at(position)
         elif io.KeyAlt and name == "shape":
             self.select_handle_at(position)
-        elif io.KeyCtrl and name == "spheres":
-            self.model.select_sphere(index)
+
+    def select_sphere_at(self, screen_xy):
+        """Ctrl+click: the sphere the camera ray through the pixel ``screen_xy`` meets first.
+        The spheres lie inside the shape, whose surface Polyscope's pick would return first
+        (it is drawn see-through while they are shown). Returns the sphere's index, or -1."""
+        import polyscope as ps
+
+        m = self.model
+        if self.trackers is None or not m.display.show_spheres:
+            return -1
+        _, sphere_pos, _, radii = self.trackers
+        origin = np.asarray(ps.get_view_camera_parameters().get_position(), dtype=np.float64)
+        direction = np.asarray(ps.screen_coords_to_world_ray(tuple(map(float, screen_xy))), dtype=np.float64)
+        b = first_sphere_hit(origin, direction, sphere_pos(), radii)
+        if b >= 0:
+            m.select_sphere(b)
+        return b
 
     def _brush_mouse(self):
         """Brush tools: a left drag on the shape paints (Ctrl erases), the wheel over the shape
@@ -785,6 +824,24 @@ def window_error(exc, environ=os.environ):
     return f"cannot open a window on display '{display}' (is an X server running there?)"
 
 
+def stop_on_signals():
+    """SIGTERM, SIGHUP (a logout, a closed terminal, a session manager) and SIGINT (Ctrl+C)
+    close the window as its close button does, so the session is autosaved and the background
+    processes stop. Python runs the handler in the next frame's callback, from where
+    ``ps.unshow()`` ends the loop."""
+    import signal
+
+    import polyscope as ps
+
+    def stop(signum, _frame):
+        log.info("closing: %s", signal.Signals(signum).name)
+        ps.unshow()
+
+    for name in ("SIGTERM", "SIGHUP", "SIGINT"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), stop)
+
+
 def main(argv=None):
     setup_logging()
     try:
@@ -802,6 +859,7 @@ def main(argv=None):
     import polyscope as ps
 
     atexit.register(view.model.autosave, True)  # also when the window is closed
+    stop_on_signals()
     ps.show()
     window.save_window_prefs(ps.get_window_size())
     view.model.autosave(force=True)

@@ -70,6 +70,7 @@ class EditorModel:
                  clock=time.monotonic):
         self.doc = Document(params=(params or IRBFParams()).check())
         self.history = History()
+        self._unlabelled_step = False  # the newest undo step waits for its command's words
         self.cache = cache
         self.background = background
         self.precomputer = Precomputer(background)
@@ -151,9 +152,13 @@ class EditorModel:
         """Bounding-box diagonal of the rest mesh (1 without a mesh)."""
         return float(np.linalg.norm(np.ptp(self.V, axis=0))) if self.V is not None else 1.0
 
-    def _record(self):
-        """Undo step: the document as it is before the command that follows."""
+    def _record(self, label=None):
+        """Undo step: the document as it is before the command that follows, named ``label``
+        or by what that command says next."""
         self.history.record(self.doc)
+        self._unlabelled_step = label is None
+        if label is not None:
+            self.history.label_last(label)
 
     def _changed(self, topology=True):
         """The document changed: solve again (refactor when ``topology``), redraw."""
@@ -169,6 +174,9 @@ class EditorModel:
         self.status = text
         self.error = ""
         log.info("%s", text)
+        if self._unlabelled_step:
+            self.history.label_last(text)
+            self._unlabelled_step = False
 
     def note(self, text):
         """Put a hint on the status line."""
@@ -350,9 +358,12 @@ class EditorModel:
         self.deformer = d
         self._deformer_key = key
         nb = len(d.spheres)
+        note = ""
         if self.doc.sphere_scales is None or self.doc.sphere_scales.shape[0] != nb:
+            if self.doc.sphere_scales is not None and np.any(self.doc.sphere_scales != 1.0):
+                note = "; the sphere scales were reset: the spheres changed (undo brings them back)"
             self.doc.sphere_scales = np.ones((nb, 3))
-        self._apply_pending_scales()
+        note += self._apply_pending_scales()
         self._apply_sphere_scales()
         if old is not None and old is not d:
             d.adopt_pose(old)  # the next solve lands on the pose at once
@@ -362,7 +373,7 @@ class EditorModel:
         self._settle = SETTLE_FRAMES
         self.version += 1
         self._say(f"ready: {DISTANCE_LABELS.get(d.params.distance, d.params.distance)} distance, "
-                  f"{d.m} centres, {nb} spheres" + (" (from cache)" if d.cache_hit else ""))
+                  f"{d.m} centres, {nb} spheres" + (" (from cache)" if d.cache_hit else "") + note)
         if self.compare is not None and self.compare["method"] == d.params.distance and old is not None:
             # Switched to the method shown beside: show the one left instead.
             self.display = self.display.changed(compare_method=old.params.distance)
@@ -456,21 +467,21 @@ class EditorModel:
         self._changed()
 
     def undo(self):
-        doc = self.history.undo(self.doc)
+        doc, label = self.history.undo(self.doc)
         if doc is None:
             self._say("nothing to undo")
             return False
         self._restore(doc)
-        self._say("undone")
+        self._say(f"undone: {label}" if label else "undone")
         return True
 
     def redo(self):
-        doc = self.history.redo(self.doc)
+        doc, label = self.history.redo(self.doc)
         if doc is None:
             self._say("nothing to redo")
             return False
         self._restore(doc)
-        self._say("redone")
+        self._say(f"redone: {label}" if label else "redone")
         return True
 
     # ------------------------------------------------------------------ handles
@@ -582,7 +593,7 @@ class EditorModel:
 
     def begin_drag(self):
         """Call once when a drag starts (gizmo, transform field, timeline): one undo step."""
-        self._record()
+        self._record("a drag")
         log.info("drag started")
 
     def set_handle_transform(self, k, T, record=False):
@@ -593,7 +604,7 @@ class EditorModel:
                 or not np.allclose(T[3], [0, 0, 0, 1]):
             raise IRBFError("handle transform must be finite, affine and invertible")
         if record:
-            self._record()
+            self._record(f"{self.doc.handles[k].name} moved")
         self._move_handle(k, T)
 
     def _move_handle(self, k, T):
@@ -671,9 +682,10 @@ class EditorModel:
         self._settle = SETTLE_FRAMES
         self._say(f"{n} iterations per frame")
 
-    def set_sphere_scale(self, b, scale):
+    def set_sphere_scale(self, b, scale, record=True):
         """Prescribed transform S_b = diag(scale) of sphere b: a number scales uniformly, three
-        numbers per axis (local shape and volume control)."""
+        numbers per axis (local shape and volume control). ``record=False``: part of a slider
+        drag whose first change recorded the undo step."""
         if self.doc.sphere_scales is None:
             raise IRBFError("no spheres yet (the precomputation is running)")
         if not 0 <= b < self.doc.sphere_scales.shape[0]:
@@ -681,7 +693,8 @@ class EditorModel:
         s = np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
         if not np.all(np.isfinite(s)) or np.any(s <= 0):
             raise IRBFError("sphere scales must be positive")
-        self._record()
+        if record:
+            self._record(f"sphere {b} scaled")
         self.doc.sphere_scales[b] = s
         self.selected_sphere = b
         self._apply_sphere_scales()
@@ -709,11 +722,16 @@ class EditorModel:
     def _apply_pending_scales(self):
         pending = self._pending_scales
         if pending and self.doc.sphere_scales is not None:
+            nb = self.doc.sphere_scales.shape[0]
+            beyond = [int(item["index"]) for item in pending if int(item["index"]) >= nb]
             for item in pending:
-                b = int(item["index"])
-                if 0 <= b < self.doc.sphere_scales.shape[0]:
-                    self.doc.sphere_scales[b] = item["scale"]
+                if int(item["index"]) < nb:
+                    self.doc.sphere_scales[int(item["index"])] = item["scale"]
             self._pending_scales = None
+            if beyond:  # saved with other spheres (other parameters, another version)
+                return (f"; the session's scales of {plural(len(beyond), 'sphere')} past the last "
+                        f"sphere were not applied")
+        return ""
 
     # ------------------------------------------------------------------ display settings
     def set_display(self, **changes):

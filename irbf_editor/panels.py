@@ -483,11 +483,21 @@ def spheres_section(view):
         b = max(m.selected_sphere, 0)
         s = m.sphere_scales[b]
         changed, u = psim.SliderFloat("uniform scale", float(np.cbrt(np.prod(s))), 0.3, 3.0)
-        if changed:
-            try_command(m, m.set_sphere_scale, b, np.full(3, u))
+        sphere_scale_drag(view, changed, psim.IsItemDeactivated(), b, np.full(3, u))
         changed, xyz = psim.SliderFloat3("per-axis scale", tuple(float(v) for v in s), 0.3, 3.0)
-        if changed:
-            try_command(m, m.set_sphere_scale, b, np.asarray(xyz))
+        sphere_scale_drag(view, changed, psim.IsItemDeactivated(), b, np.asarray(xyz))
+
+
+def sphere_scale_drag(view, changed, released, b, scale):
+    """After a sphere scale slider (``changed`` this frame, ``released`` this frame): the
+    sphere follows the slider while it is dragged, and the drag is one undo step, recorded at
+    its first change."""
+    m = view.model
+    if changed:
+        try_command(m, m.set_sphere_scale, b, scale, record=not view._sphere_drag)
+        view._sphere_drag = True
+    if released:
+        view._sphere_drag = False
 
 
 def display_section(view):

@@ -35,6 +35,62 @@ def _handle_to_dict(h):
             "anchor": bool(h.anchor), "mirror": None if h.mirror is None else int(h.mirror)}
 
 
+def _number(data, key, default, where):
+    """``data[key]`` as a finite float (``default`` when absent); IRBFError naming the field."""
+    value = data.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise IRBFError(f"{where}: '{key}' must be a finite number, not {json.dumps(value)}")
+    return float(value)
+
+
+def _integer(data, key, default, where):
+    """``data[key]`` as an int (``default`` when absent); IRBFError naming the field."""
+    value = data.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise IRBFError(f"{where}: '{key}' must be an integer, not {json.dumps(value)}")
+    return int(value)
+
+
+def _container(data, key, kind, where):
+    """``data[key]`` (empty when absent or null) checked to be a list or a dict (``kind``)."""
+    value = data.get(key)
+    if value is None:
+        return kind()
+    if not isinstance(value, kind):
+        what = "a list" if kind is list else "an object"
+        raise IRBFError(f"{where}: '{key}' must be {what}, not {json.dumps(value)[:40]}")
+    return value
+
+
+def _integers(value):
+    """Integer indices from a JSON list (no booleans, no fractions), or None."""
+    items = value if isinstance(value, list) else [value]
+    if not items or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
+        return None
+    return np.asarray(items, dtype=np.int64)
+
+
+def sphere_scale_items(items, where):
+    """The sphere scales of a session, checked: a list of ``{"index": b, "scale": s}`` with b a
+    sphere index and s one or three positive numbers; returns [(b, (3,) array)]."""
+    out = []
+    for k, item in enumerate(items):
+        label = f"{where}: sphere scale {k}"
+        if not isinstance(item, dict):
+            raise IRBFError(f"{label} must be an object with 'index' and 'scale'")
+        b = item.get("index")
+        if isinstance(b, bool) or not isinstance(b, int) or b < 0:
+            raise IRBFError(f"{label}: 'index' must be a sphere index, not {json.dumps(b)}")
+        try:
+            scale = np.broadcast_to(np.asarray(item.get("scale"), dtype=np.float64), (3,)).copy()
+        except (TypeError, ValueError):
+            raise IRBFError(f"{label}: 'scale' must be one or three numbers") from None
+        if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise IRBFError(f"{label}: scales must be positive")
+        out.append((int(b), scale))
+    return out
+
+
 def _matrix(value, where):
     try:
         T = np.asarray(value, dtype=np.float64)
@@ -49,24 +105,34 @@ def _handle_from_dict(item, k, n_vertices, V, where, version=SESSION_VERSION):
     label = f"{where}: handle {k}"
     if not isinstance(item, dict) or "vertices" not in item:
         raise IRBFError(f"{label} needs a 'vertices' list")
-    try:
-        vertices = np.asarray(item["vertices"], dtype=np.int64).reshape(-1)
-    except (TypeError, ValueError):
-        raise IRBFError(f"{label} has non-integer vertices") from None
-    if vertices.size == 0 or vertices.min() < 0 or vertices.max() >= n_vertices:
+    vertices = _integers(item["vertices"])
+    if vertices is None:
+        raise IRBFError(f"{label} has non-integer vertices")
+    if vertices.min() < 0 or vertices.max() >= n_vertices:
         raise IRBFError(f"{label} has vertex indices out of range")
-    center = np.asarray(item.get("center", V[vertices].mean(axis=0)), dtype=np.float64)
+    try:
+        center = np.asarray(item.get("center", V[vertices].mean(axis=0)), dtype=np.float64)
+    except (TypeError, ValueError):
+        center = np.zeros(0)
     if center.shape != (3,) or not np.all(np.isfinite(center)):
         raise IRBFError(f"{label}: center must be three finite numbers")
     mirror = item.get("mirror")
+    if mirror is not None:
+        mirror = _integer(item, "mirror", None, label)
     anchor = bool(item.get("anchor", False))
     transform = _matrix(item.get("transform", np.eye(4).tolist()), label)
     if anchor and version < ANCHORS_AT_REST_BEFORE:
         transform = np.eye(4)
     return EditorHandle(vertices=vertices, center=center, transform=transform, anchor=anchor,
                         name=str(item.get("name", f"handle {k + 1}")),
-                        uid=int(item.get("uid", k + 1)),
-                        mirror=None if mirror is None else int(mirror))
+                        uid=_integer(item, "uid", k + 1, label), mirror=mirror)
+
+
+def _check_mirrors(handles, where):
+    uids = {h.uid for h in handles}
+    for k, h in enumerate(handles):
+        if h.mirror is not None and (h.mirror not in uids or h.mirror == h.uid):
+            raise IRBFError(f"{where}: handle {k}'s mirror {h.mirror} is not another handle")
 
 
 def document_to_dict(doc, mesh_path, V, F):
@@ -105,22 +171,23 @@ def document_from_dict(data, V, where):
     """A Document and the sphere scales still to apply (list of {"index", "scale"}) from a
     session JSON object; raises IRBFError naming ``where`` on bad content."""
     n = V.shape[0]
-    saved = dict(data.get("params", {}))
+    saved = dict(_container(data, "params", dict, where))
     if saved.get("fine_width") and "fine_gap" not in saved:
         saved["fine_gap"] = 0.0  # saved before fine_gap: a fine function at every centre
     try:
         params = IRBFParams.from_dict(saved)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise IRBFError(f"{where}: bad parameters ({exc})") from None
     except IRBFError as exc:
         raise IRBFError(f"{where}: {exc}") from None
-    version = int(data.get("version", SESSION_VERSION))
+    version = _integer(data, "version", SESSION_VERSION, where)
     handles = [_handle_from_dict(item, k, n, V, where, version)
-               for k, item in enumerate(data.get("handles", []))]
+               for k, item in enumerate(_container(data, "handles", list, where))]
     if len({h.uid for h in handles}) != len(handles):
         raise IRBFError(f"{where}: two handles share a uid")
+    _check_mirrors(handles, where)
     keys = []
-    for j, item in enumerate(data.get("keys", [])):
+    for j, item in enumerate(_container(data, "keys", list, where)):
         try:
             time = float(item["time"])
             transforms = {int(uid): _matrix(T, f"{where}: key {j}")
@@ -132,13 +199,22 @@ def document_from_dict(data, V, where):
         keys.append(Key(time, transforms))
     keys.sort(key=lambda key: key.time)
     poses = {}
-    for name, items in (data.get("poses") or {}).items():
-        poses[str(name)] = [_handle_from_dict(item, k, n, V, f"{where}: pose '{name}'", version)
+    for name, items in _container(data, "poses", dict, where).items():
+        label = f"{where}: pose '{name}'"
+        if not isinstance(items, list):
+            raise IRBFError(f"{label} must be a list of handles")
+        poses[str(name)] = [_handle_from_dict(item, k, n, V, label, version)
                             for k, item in enumerate(items)]
+        if len({h.uid for h in poses[str(name)]}) != len(poses[str(name)]):
+            raise IRBFError(f"{label}: two handles share a uid")
+        _check_mirrors(poses[str(name)], label)
     symmetry = data.get("symmetry")
     if symmetry is not None:
-        symmetry = np.asarray(symmetry, dtype=np.float64)
-        if symmetry.shape != (4,) or not np.all(np.isfinite(symmetry)):
+        try:
+            symmetry = np.asarray(symmetry, dtype=np.float64)
+        except (TypeError, ValueError):
+            symmetry = np.zeros(0)
+        if symmetry.shape != (4,) or not np.all(np.isfinite(symmetry)) or not np.any(symmetry[:3]):
             raise IRBFError(f"{where}: symmetry must be a plane (nx, ny, nz, d)")
     density = None
     dens = data.get("density")
@@ -147,26 +223,26 @@ def document_from_dict(data, V, where):
             density = np.ones(n)
             ids = np.asarray(dens["indices"], dtype=np.int64)
             density[ids] = np.asarray(dens["values"], dtype=np.float64)
-        except (KeyError, TypeError, ValueError, IndexError):
+            size = int(dens.get("size", n))
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError):
             raise IRBFError(f"{where}: density does not fit the mesh") from None
-        if int(dens.get("size", n)) != n or not np.all(np.isfinite(density)) or density.min() <= 0:
+        if size != n or not np.all(np.isfinite(density)) or density.min() <= 0:
             raise IRBFError(f"{where}: density must be one positive value per vertex")
     used = max([h.uid for h in handles] + [h.uid for hs in poses.values() for h in hs] + [0])
-    try:
-        fps = float(data.get("fps", 30.0))
-    except (TypeError, ValueError):
-        fps = float("nan")
-    if not (np.isfinite(fps) and fps > 0):
+    fps = _number(data, "fps", 30.0, where)
+    if fps <= 0:
         raise IRBFError(f"{where}: fps must be a positive number")
-    attachments = data.get("attachments") or []
-    if not isinstance(attachments, list) or not all(isinstance(a, str) for a in attachments):
+    attachments = _container(data, "attachments", list, where)
+    if not all(isinstance(a, str) for a in attachments):
         raise IRBFError(f"{where}: attachments must be a list of paths")
-    doc = Document(params=params, handles=handles, keys=keys, time=float(data.get("time", 0.0)),
+    scales = sphere_scale_items(_container(data, "sphere_scales", list, where), where)
+    doc = Document(params=params, handles=handles, keys=keys, time=_number(data, "time", 0.0, where),
                    attachments=list(attachments),
                    poses=poses, symmetry=symmetry, mirror_posing=bool(data.get("mirror_posing", False)),
-                   density=density, fps=fps, next_uid=max(int(data.get("next_uid", 1)), used + 1),
-                   selected_handle=min(int(data.get("selected_handle", -1)), len(handles) - 1))
-    return doc, list(data.get("sphere_scales", []))
+                   density=density, fps=fps,
+                   next_uid=max(_integer(data, "next_uid", 1, where), used + 1),
+                   selected_handle=min(_integer(data, "selected_handle", -1, where), len(handles) - 1))
+    return doc, [{"index": b, "scale": scale.tolist()} for b, scale in scales]
 
 
 # ---------------------------------------------------------------------- files
@@ -208,18 +284,54 @@ def read_session_object(path):
         raise IRBFError(f"{path}: is a folder, not a session file") from None
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise IRBFError(f"{path}: not a session file ({exc})") from None
-    if not isinstance(data, dict) or data.get("version") not in READABLE_VERSIONS:
-        raise IRBFError(f"{path}: not an irbf-editor session (version {SESSION_VERSION})")
-    mesh = Path(data.get("mesh") or "")
-    if not mesh.is_absolute():
-        mesh = path.parent / mesh
+    if not isinstance(data, dict) or "version" not in data:
+        raise IRBFError(f"{path}: not an irbf-editor session (a JSON object with a 'version')")
+    if data["version"] not in READABLE_VERSIONS:
+        readable = ", ".join(str(v) for v in READABLE_VERSIONS)
+        raise IRBFError(f"{path}: session version {json.dumps(data['version'])} is not one this "
+                        f"editor reads ({readable})")
+    named = data.get("mesh")
+    if not isinstance(named, str) or not named:
+        raise IRBFError(f"{path}: the session names no mesh file ('mesh' is {json.dumps(named)})")
     from irbf_core import load_object
 
-    obj = load_object(mesh)
+    mesh = session_mesh_path(path, named, data.get("mesh_sha256"))
+    try:
+        obj = load_object(mesh)
+    except IRBFError as exc:
+        raise IRBFError(f"{path}: its mesh {exc}") from None
     if data.get("mesh_sha256") and data["mesh_sha256"] != mesh_hash(obj.points, obj.faces):
-        raise IRBFError(f"{mesh}: changed since the session was saved (content hash differs)")
-    doc, pending = document_from_dict(data, obj.points, str(path))
+        raise IRBFError(f"{path}: its mesh {mesh} changed since the session was saved "
+                        "(content hash differs)")
+    try:
+        doc, pending = document_from_dict(data, obj.points, str(path))
+    except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
+        # a field of a kind no check above foresaw: still one line, naming the file
+        raise IRBFError(f"{path}: not a readable session ({type(exc).__name__}: {exc})") from None
     return str(mesh), obj, doc, pending
+
+
+def session_mesh_path(path, named, sha256=None):
+    """The mesh a session at ``path`` names (``named``: absolute, or relative to the session's
+    folder). When that file is gone, a file of the same name beside the session whose content
+    hash is the saved one (a project folder moved or shared with its mesh) stands in."""
+    mesh = Path(named)
+    if not mesh.is_absolute():
+        mesh = Path(path).parent / mesh
+    if mesh.exists() or not sha256:
+        return mesh
+    beside = Path(path).parent / mesh.name
+    if beside.is_file():
+        from irbf_core import load_object
+
+        try:
+            obj = load_object(beside)
+        except IRBFError:
+            return mesh
+        if mesh_hash(obj.points, obj.faces) == sha256:
+            log.info("%s: its mesh %s is gone; using %s beside it (the same content)", path, mesh, beside)
+            return beside
+    return mesh
 
 
 def is_session_file(path):

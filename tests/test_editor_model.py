@@ -121,6 +121,40 @@ def test_sphere_scale_takes_effect(model):
         model.set_sphere_scale(10 ** 6, 2.0)
 
 
+def test_a_sphere_scale_slider_drag_is_one_undo_step(model):
+    # What the panel does each frame of a drag of the uniform scale slider: the sphere follows
+    # every change, the drag is one step, and undo says what it took back.
+    from types import SimpleNamespace
+
+    from irbf_editor.panels import sphere_scale_drag
+
+    pose(model, lift=0.0)
+    view = SimpleNamespace(model=model, _sphere_drag=False)
+    depth = len(model.undo_stack)
+    for u in (1.2, 1.4, 1.5, 1.6):
+        sphere_scale_drag(view, True, False, 0, np.full(3, u))
+        assert np.allclose(model.sphere_scales[0], u)
+    sphere_scale_drag(view, False, True, 0, np.full(3, 1.6))
+    assert len(model.undo_stack) == depth + 1 and not view._sphere_drag
+    sphere_scale_drag(view, True, True, 0, np.full(3, 0.8))  # a click that sets a value: one more
+    assert len(model.undo_stack) == depth + 2
+    model.undo()
+    assert np.allclose(model.sphere_scales[0], 1.6)
+    model.undo()
+    assert np.allclose(model.sphere_scales[0], 1.0) and model.status == "undone: sphere 0 scaled"
+
+
+def test_new_spheres_say_that_the_sphere_scales_were_reset(model):
+    model.set_sphere_scale(2, 1.5)
+    model.set_param("sphere_coverage", 0.4)
+    model.settle()
+    assert np.all(model.sphere_scales == 1.0)
+    assert "sphere scales were reset" in model.status
+    model.undo()
+    model.settle()
+    assert np.allclose(model.sphere_scales[2], 1.5)
+
+
 def test_save_posed_mesh_and_session_round_trip(model, fork_file, tmp_path):
     pose(model)
     model.set_sphere_scale(3, (1.2, 1.0, 0.8))
@@ -246,8 +280,11 @@ def test_fine_width_rebuilds_the_basis_without_a_precomputation_and_undoes(model
 
 def test_status_line_follows_every_command(model):
     k = pose(model)
-    assert model.undo() and model.status == "undone"
-    assert model.redo() and model.status == "redone"
+    # undo and redo say what they took back: the drag, then the handle added before it
+    assert model.undo() and model.status == "undone: a drag"
+    assert model.undo() and model.status.startswith("undone: ") and "added" in model.status
+    assert model.redo() and model.status.startswith("redone: ") and "added" in model.status
+    assert model.redo() and model.status == "redone: a drag"
     model.reset_pose()
     assert model.status == "pose reset"  # not "redone" any more
     model.select_handle(k)

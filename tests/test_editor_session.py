@@ -121,6 +121,25 @@ def test_a_fine_width_saved_before_the_gap_rule_keeps_a_fine_function_at_every_c
     (lambda d: d.update(params={"nonsense": 1}), "nonsense"),
     (lambda d: d["handles"][1].update(transform=[[1, 2], [3, 4]]), "4x4"),
     (lambda d: d.update(density={"size": 3, "indices": [0], "values": [2.0]}), "density"),
+    # every field of a session, of the wrong type (a new user's edited files)
+    (lambda d: d.update(params=[1, 2]), "'params' must be an object"),
+    (lambda d: d.update(time="abc"), "'time' must be a finite number"),
+    (lambda d: d.update(selected_handle=None), "'selected_handle' must be an integer"),
+    (lambda d: d.update(next_uid="x"), "'next_uid' must be an integer"),
+    (lambda d: d.update(poses=[1]), "'poses' must be an object"),
+    (lambda d: d.update(poses={"p": 3}), "pose 'p' must be a list"),
+    (lambda d: d.update(sphere_scales=[{"index": "a", "scale": "x"}]), "'index' must be a sphere index"),
+    (lambda d: d.update(sphere_scales={"a": 1}), "'sphere_scales' must be a list"),
+    (lambda d: d.update(sphere_scales=[{"index": 3, "scale": [-2, 0, 2]}]), "scales must be positive"),
+    (lambda d: d.update(mesh=5), "names no mesh"),
+    (lambda d: d.update(mesh=None), "names no mesh"),
+    (lambda d: d.update(symmetry="abc"), "symmetry"),
+    (lambda d: d.update(fps="fast"), "'fps' must be a finite number"),
+    (lambda d: d.update(version="3"), 'session version "3" is not one'),
+    (lambda d: d["handles"][1].update(mirror=999), "mirror 999 is not another handle"),
+    (lambda d: d["handles"][0].update(vertices=[True, False]), "non-integer vertices"),
+    (lambda d: d["handles"][0].update(center="middle"), "center"),
+    (lambda d: d["handles"][0].update(uid="one"), "'uid' must be an integer"),
 ])
 def test_bad_sessions_say_which_file_and_what(fork, tmp_path, change, message):
     path, V, F = fork
@@ -131,6 +150,24 @@ def test_bad_sessions_say_which_file_and_what(fork, tmp_path, change, message):
     with pytest.raises(IRBFError, match=message) as info:
         session.read_session(f)
     assert "bad.json" in str(info.value) and "\n" not in str(info.value)
+
+
+def test_a_session_moved_with_its_mesh_opens_from_its_new_folder(fork, tmp_path):
+    """A project folder moved or shared: the saved absolute path is gone, the mesh with the same
+    content lies beside the session. A missing mesh is named as the session's."""
+    path, V, F = fork
+    first = tmp_path / "first"
+    first.mkdir()
+    save_mesh(first / "fork.obj", V, F)
+    session.write_session(first / "s.json", full_document(V), first / "fork.obj", V, F)
+    moved = tmp_path / "moved"
+    first.rename(moved)
+    mesh, V2, _, doc, _ = session.read_session(moved / "s.json")
+    assert mesh == str(moved / "fork.obj") and np.array_equal(V2, V) and len(doc.handles) == 2
+    # another mesh of that name beside it is not taken for the saved one
+    save_mesh(moved / "fork.obj", V * 2.0, F)
+    with pytest.raises(IRBFError, match="s.json: its mesh .*first/fork.obj: no such file"):
+        session.read_session(moved / "s.json")
 
 
 def test_autosave_path_is_per_mesh_content(fork, tmp_path):

@@ -97,6 +97,53 @@ def test_spheres_and_centres_are_drawn(view):
     assert not ps.has_point_cloud("spheres")
 
 
+def screen_point(P):
+    """Pixel (x, y) of world point P in the current camera (y down, as the mouse's)."""
+    cam = ps.get_view_camera_parameters()
+    W, H = ps.get_window_size()
+    p = cam.get_view_mat() @ np.append(P, 1.0)
+    t = np.tan(np.deg2rad(cam.get_fov_vertical_deg()) / 2.0)
+    x_ndc, y_ndc = p[0] / (-p[2] * t * cam.get_aspect()), p[1] / (-p[2] * t)
+    return (x_ndc + 1.0) / 2.0 * W, (1.0 - y_ndc) / 2.0 * H
+
+
+def test_ctrl_click_selects_the_sphere_under_the_cursor_inside_the_shape(view):
+    # The spheres are inside the see-through surface, which Polyscope's pick returns first:
+    # the selection follows the camera ray through the pixel instead.
+    from irbf_editor.app import first_sphere_hit
+
+    m = view.model
+    m.set_display(show_spheres=True)
+    ticks(2)
+    _, sphere_pos, _, radii = view.trackers
+    C = sphere_pos()
+    eye = ps.get_view_camera_parameters().get_position()
+    chosen = []
+    for b in np.argsort(radii)[::-1][:5]:
+        xy = screen_point(C[b])
+        assert ps.pick(screen_coords=xy).structure_name == "shape"  # what the old click took
+        picked = view.select_sphere_at(xy)
+        assert picked >= 0 and m.selected_sphere == picked
+        # the picked sphere is one the ray meets, no farther along it than sphere b's centre
+        ray = C[b] - eye
+        assert first_sphere_hit(eye, ray, C[[picked]], radii[[picked]]) == 0
+        assert np.dot(C[picked] - eye, ray / np.linalg.norm(ray)) <= np.linalg.norm(ray) + radii[picked]
+        chosen.append(picked)
+    assert len(set(chosen)) >= 3  # different pixels select different spheres
+    assert view.select_sphere_at((1.0, 1.0)) == -1 and m.selected_sphere == chosen[-1]
+
+
+def test_first_sphere_hit_is_the_nearest_entry_along_the_ray():
+    from irbf_editor.app import first_sphere_hit
+
+    C = np.array([[0.0, 0.0, 5.0], [0.0, 0.0, 2.0], [0.0, 3.0, 1.5], [0.0, 0.0, -4.0]])
+    r = np.array([1.0, 0.5, 1.0, 1.0])
+    assert first_sphere_hit([0, 0, 0], [0, 0, 1], C, r) == 1  # nearer than sphere 0
+    assert first_sphere_hit([0, 0, 0], [0, 0, -1], C, r) == 3  # the one behind the other way
+    assert first_sphere_hit([0, 0, 0], [0, 1, 0], C, r) == -1  # passes beside sphere 2
+    assert first_sphere_hit([0, 0, 2.2], [0, 0, 1], C, r) == 1  # starts inside sphere 1
+
+
 def test_dropped_file_opens_and_bad_one_keeps_scene(view, tmp_path):
     V, F = tuning_fork(gap=0.05, subdivisions=2)
     other = tmp_path / "other.ply"

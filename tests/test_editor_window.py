@@ -158,6 +158,17 @@ def test_click_adds_a_handle_and_the_gizmo_drags_the_mesh(editor):
     assert "drag started" in text and "drag ended" in text, text
     assert np.mean(np.abs(dragged - clicked).sum(axis=2) > 60) > 0.002
     assert app.poll() is None  # still running
+    # Killed as a logout or a closed terminal kills it: it closes as its window's close
+    # button does, the drag autosaved and the background processes stopped.
+    app.terminate()
+    assert app.wait(timeout=60) == 0
+    text = (tmp / "editor.log").read_text()
+    saved = list((tmp / "cache" / "autosave").glob("*.json"))
+    assert "closing: SIGTERM" in text and len(saved) == 1, text[-3000:]
+    import json
+
+    assert len(json.loads(saved[0].read_text())["handles"]) == 1
+    assert "leaked semaphore" not in text and "Traceback" not in text
 
 
 @pytest.fixture()
