@@ -170,10 +170,27 @@ def save_mesh(path, V, F, overwrite=True):
         raise IRBFError(f"{path}: cannot write '.{ext}' (use one of: {choices})")
     if path.exists() and not overwrite:
         raise IRBFError(f"{path}: exists already; choose another name or allow overwriting")
-    mesh = trimesh.Trimesh(np.asarray(V, dtype=np.float64), np.asarray(F, dtype=np.int64),
-                           process=False)
-    data = mesh.export(file_type=ext)
+    V = np.asarray(V, dtype=np.float64)
+    mesh = trimesh.Trimesh(V, np.asarray(F, dtype=np.int64), process=False)
+    # trimesh's own places (OBJ 8, OFF 10) are fixed: too few for a small shape
+    options = {"digits": max(text_digits(V), {"obj": 8, "off": 10}[ext])} if ext in ("obj", "off") else {}
+    data = mesh.export(file_type=ext, **options)
     atomic_write(path, data.encode() if isinstance(data, str) else data)
+
+
+#: Text formats write coordinates to this fraction of the shape's size or finer.
+TEXT_PRECISION = 1e-8
+
+
+def text_digits(V):
+    """Decimal places for the coordinates (n, 3) of a text format (OBJ, OFF) that round no
+    vertex by more than :data:`TEXT_PRECISION` of the shape's size (a shape 1e-6 across
+    written with 8 places kept two significant digits)."""
+    V = np.asarray(V, dtype=np.float64)
+    size = float(np.max(np.ptp(V, axis=0))) if V.size else 1.0
+    if not np.isfinite(size) or size <= 0:
+        return 8
+    return int(np.clip(np.ceil(-np.log10(size * TEXT_PRECISION)), 8, 17))
 
 
 def atomic_write(path, data: bytes):

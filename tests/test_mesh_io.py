@@ -22,6 +22,20 @@ def test_round_trip_keeps_vertex_order(tmp_path, ext):
     assert np.array_equal(F2, F)
 
 
+@pytest.mark.parametrize("ext", MESH_EXTENSIONS)
+@pytest.mark.parametrize("size", [1e-6, 1.0, 1e6])
+def test_every_format_keeps_the_shape_at_any_size(tmp_path, ext, size):
+    # Text formats with a fixed count of decimals kept two significant digits of a shape 1e-6
+    # across (OBJ, 8 places): 0.5% of its size lost to rounding.
+    V, F = capsule(count=(8, 8))
+    V = V * size + 3.0 * size
+    path = tmp_path / f"m.{ext}"
+    save_mesh(path, V, F)
+    V2, F2 = load_mesh(path)
+    error = np.abs(V2[F2] - V[F]).max() if ext == "stl" else np.abs(V2 - V).max()
+    assert error <= 1e-7 * np.ptp(V, axis=0).max()  # float32 (STL, GLB, PLY) or the text's digits
+
+
 def test_save_refuses_to_overwrite_when_asked(tmp_path):
     V, F = capsule(count=(6, 6))
     path = tmp_path / "m.obj"
