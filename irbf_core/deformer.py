@@ -563,6 +563,7 @@ def warm_kernels(progress=None, large_display=True):
     float
         The seconds it took.
     """
+    from .metrics import VertexStretch
     from .proxy import Proxy, display_positions
     from .rotations import fit_rotations_warm, local_step
 
@@ -591,6 +592,7 @@ def warm_kernels(progress=None, large_display=True):
         quantized_positions(quantize_rows(np.ones((6, 4), np.float32)), np.zeros((6, 3)))
         for dtype in (np.float32, np.float64):  # a new handle set's rows, from either precision
             normalized_rbf(np.ones((2, 3), dtype), 0.2)
+            VertexStretch(np.eye(3), np.array([[0, 1, 2]]))(np.eye(3, dtype=dtype))  # the heat map
 
     def large():
         points = rng.normal(size=(4, 3)).astype(np.float32)

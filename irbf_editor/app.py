@@ -238,7 +238,7 @@ class EditorView:
         """What the vertex colours depend on besides the pose."""
         m = self.model
         return (tuple((h.uid, h.anchor, h.vertices.size, int(h.vertices.sum())) for h in m.handles),
-                m.selected_handle, m.display.show_distortion, m.display.tool,
+                m.selected_handle, m.display.show_distortion, m.display.distortion_top, m.display.tool,
                 None if m.doc.density is None or m.display.tool != "density" else m.version)
 
     def _draw_colors(self):
@@ -247,7 +247,8 @@ class EditorView:
             c = colors.density_colors(m.doc.density)
         else:
             c = colors.vertex_colors(m.V.shape[0], m.handles, m.selected_handle,
-                                     m.distortion if m.display.show_distortion else None)
+                                     m.distortion if m.display.show_distortion else None,
+                                     (1.0, m.display.distortion_top))
         self.mesh.add_color_quantity("handles", c, enabled=True)
 
     def _sync_gizmos(self):

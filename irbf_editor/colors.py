@@ -23,12 +23,6 @@ def heat_colors(values, lo, hi):
     return np.column_stack([np.interp(u, HEAT_STOPS[:, 0], HEAT_STOPS[:, c]) for c in (1, 2, 3)])
 
 
-def heat_range(values):
-    """The legend's range ``(lo, hi)`` for per-vertex stretch values: from 1 (no stretch) to
-    the largest value, at least 1.05 so that a rigid pose does not look alarming."""
-    values = np.asarray(values, dtype=np.float64)
-    hi = float(values.max()) if values.size else 1.0
-    return 1.0, max(hi, 1.05)
 
 BASE_COLOR = np.array([0.85, 0.78, 0.62])
 #: Attached objects (eyes, clothes, a copy) that ride along: a cool grey-blue.
@@ -55,10 +49,10 @@ def vertex_colors(n, handles, selected, distortion=None, distortion_range=None):
         Index of the selected handle or -1.
     distortion : (n,) float array or None
     distortion_range : (lo, hi) or None
-        Default :func:`heat_range` of ``distortion``.
+        The stretch shown lightest and darkest (default 1 and 2: the editor's default).
     """
     if distortion is not None:
-        lo, hi = distortion_range or heat_range(distortion)
+        lo, hi = distortion_range or (1.0, 2.0)
         colors = heat_colors(distortion, lo, hi)
     else:
         colors = np.tile(BASE_COLOR, (n, 1))

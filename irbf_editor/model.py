@@ -1216,14 +1216,16 @@ class EditorModel:
         self.frame_times.record(self.stats["step_ms"])
         self.stats["worst_step_ms"] = self.frame_times.worst()
         if self.display.show_distortion:
+            t3 = time.perf_counter()
             self._update_distortion()
+            self.stats["distortion_ms"] = 1e3 * (time.perf_counter() - t3)
         self._solve_compare(True)
         return True
 
     def _reset_stats(self):
         """The Stats panel's numbers of no pose yet (a new mesh starts from these)."""
         self.stats = {"solve_ms": 0.0, "eval_ms": 0.0, "step_ms": 0.0, "worst_step_ms": 0.0,
-                      "energy": 0.0, "constraint_error": 0.0}
+                      "distortion_ms": 0.0, "energy": 0.0, "constraint_error": 0.0}
         self.frame_times = FrameTimes(clock=self.clock)
 
     def update_stats(self):

@@ -507,9 +507,13 @@ def display_section(view):
     changed, value = psim.Checkbox("colour by distortion", m.display.show_distortion)
     if changed:
         m.set_display(show_distortion=value)
-    if m.display.show_distortion and m.distortion is not None:
-        lo, hi = colors.heat_range(m.distortion)
-        color_bar(lo, hi, "largest edge stretch at each vertex")
+    if m.display.show_distortion:
+        changed, top = psim.SliderFloat("red from", float(m.display.distortion_top), 1.1, 5.0, "%.2f")
+        if changed:
+            try_command(m, m.set_display, distortion_top=float(top))
+        if m.distortion is not None:
+            color_bar(1.0, m.display.distortion_top, "largest edge stretch at each vertex")
+            psim.TextUnformatted(f"largest now: {float(m.distortion.max()):.3f}")
     if psim.Button("Frame the shape (F)"):
         view.frame_shape()
 
@@ -551,6 +555,8 @@ def stats_section(view):
     psim.TextWrapped(f"step {st['step_ms']:.2f} ms; worst of the last second {st['worst_step_ms']:.2f} ms")
     psim.TextWrapped(f"solve {st['solve_ms']:.2f} ms ({m.iterations_per_frame} it), "
                      f"evaluate {st['eval_ms']:.2f} ms")
+    if m.display.show_distortion:
+        psim.TextWrapped(f"distortion {st['distortion_ms']:.2f} ms (besides the step)")
     psim.TextUnformatted(f"energy {st['energy']:.3e}")
     psim.TextUnformatted(f"constraint error {100 * st['constraint_error']:.3f}% diag")
     if m.V is not None:

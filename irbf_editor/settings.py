@@ -25,6 +25,10 @@ class DisplaySettings:
         In (0, 1].
     show_distortion : bool
         Colour the mesh by per-vertex edge stretch (a heat map with its legend).
+    distortion_top : float
+        The stretch shown darkest red (and above it); the heat map runs from 1 to it, the same
+        every frame, so that a colour means one stretch throughout a drag. 2: the corpus's
+        target for the 99.9th percentile (docs/benchmarks.md).
     gizmo_mode : {"translate", "rotate", "scale"}
     gizmo_space : {"world", "local"}
         Axes of the gizmo and of the transform fields' drags.
@@ -49,6 +53,7 @@ class DisplaySettings:
     show_centers: bool = False
     sphere_transparency: float = 0.35
     show_distortion: bool = False
+    distortion_top: float = 2.0
     gizmo_mode: str = "translate"
     gizmo_space: str = "world"
     tool: str = "select"
@@ -73,6 +78,8 @@ class DisplaySettings:
                 raise IRBFError(f"{name} '{getattr(new, name)}' is not one of: {', '.join(allowed)}")
         if not 0.0 < new.sphere_transparency <= 1.0:
             raise IRBFError("sphere transparency must be in (0, 1]")
+        if not 1.0 < new.distortion_top <= 100.0:
+            raise IRBFError("the heat map's top must be a stretch in (1, 100]")
         if not 0.0 < new.brush_radius <= 1.0:
             raise IRBFError("brush radius must be in (0, 1] of the diagonal")
         if new.region_radius is not None and not 0.0 <= new.region_radius <= 1.0:

@@ -10,8 +10,16 @@ def test_heat_map_runs_from_the_first_to_the_last_stop_and_clamps():
     assert np.allclose(c[0], colors.HEAT_STOPS[0, 1:]) and np.allclose(c[1], colors.HEAT_STOPS[0, 1:])
     assert np.allclose(c[2], colors.HEAT_STOPS[2, 1:])
     assert np.allclose(c[3], colors.HEAT_STOPS[-1, 1:]) and np.allclose(c[4], colors.HEAT_STOPS[-1, 1:])
-    assert colors.heat_range(np.array([1.0, 1.01])) == (1.0, 1.05)
-    assert colors.heat_range(np.array([1.0, 1.7])) == (1.0, 1.7)
+
+
+def test_a_stretch_keeps_its_colour_whatever_the_largest_one():
+    # The legend used to run to the frame's largest value: a stretched ear looked paler once a
+    # foot stretched more. It runs from 1 to the display's top, the same every frame.
+    calm = colors.vertex_colors(2, [], -1, distortion=np.array([1.5, 1.5]), distortion_range=(1.0, 2.0))
+    wild = colors.vertex_colors(2, [], -1, distortion=np.array([1.5, 4.0]), distortion_range=(1.0, 2.0))
+    assert np.array_equal(calm[0], wild[0]) and np.allclose(wild[1], colors.HEAT_STOPS[-1, 1:])
+    default = colors.vertex_colors(2, [], -1, distortion=np.array([1.5, 4.0]))
+    assert np.array_equal(default, wild)
 
 
 def test_handle_colours_tell_a_selected_anchor_apart():
