@@ -12,6 +12,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -46,20 +47,26 @@ def _build_parser():
     pose.add_argument("mesh", help="input mesh (.obj .ply .off .stl .glb), point cloud (.ply .xyz "
                                    ".obj .off without faces) or tetrahedral mesh (.mesh .msh .vtk .vtu)")
     src = pose.add_argument_group("handles (one of)")
-    src.add_argument("--handles", help='POSE.json: {"handles": [{"vertices": [...], "transform": 4x4}]}')
+    src.add_argument("--handles", help='POSE.json: {"handles": [{"vertices": [...], "transform": 4x4}]}; '
+                                       "the editor's Export POSE.json also holds its parameters and "
+                                       "sphere scales, used unless an option below is given")
     src.add_argument("--sel", help="survey .sel file (per vertex 0 fixed, 1 free, 2 handle)")
     src.add_argument("--def", dest="def_", metavar="DEF", help="survey .def file (4x4 handle transform)")
-    pose.add_argument("--distance", default=defaults.distance, choices=sorted(DISTANCE_METHODS))
-    pose.add_argument("--centers", type=int, default=defaults.n_centers, help="number of IRBF centres")
-    pose.add_argument("--fine-width", type=float, default=defaults.fine_width,
+    # Defaults None: an option given overrides the POSE.json's parameters, one left out does not.
+    pose.add_argument("--distance", default=None, choices=sorted(DISTANCE_METHODS),
+                      help=f"interior distance (default: the POSE.json's, else {defaults.distance})")
+    pose.add_argument("--centers", type=int, default=None,
+                      help=f"number of IRBF centres (default {defaults.n_centers})")
+    pose.add_argument("--fine-width", type=float, default=None,
                       help="a second kernel at this fraction of h, for parts beside an anchor "
                            "(0: off; 0.5 keeps touching parts apart, docs/parameters.md)")
-    pose.add_argument("--fine-gap", type=float, default=defaults.fine_gap,
+    pose.add_argument("--fine-gap", type=float, default=None,
                       help="with --fine-width: only centres beside a gap this deep (fraction of "
                            f"h) get the second kernel (0: every centre; default {defaults.fine_gap})")
     pose.add_argument("--iterations", type=int, default=POSE_ITERATIONS,
                       help=f"local/global iterations (default {POSE_ITERATIONS})")
-    pose.add_argument("--constraints", default=defaults.constraint_mode, choices=["auto", "soft", "hard"])
+    pose.add_argument("--constraints", default=None, choices=["auto", "soft", "hard"],
+                      help=f"default {defaults.constraint_mode}")
     pose.add_argument("--attach", action="append", default=[], metavar="IN:OUT",
                       help="a mesh or cloud that rides along, written to OUT (repeatable)")
     pose.add_argument("--report", help="write a JSON report of sizes, errors and timings here")
@@ -178,13 +185,39 @@ def parse_attachments(values, main_input, main_output):
     return pairs
 
 
+def pose_params(args, posefile):
+    """The IRBFParams of ``irbf pose``: the POSE.json's (the editor's, when it wrote them), then
+    the options given on the command line."""
+    from .params import IRBFParams
+
+    base = IRBFParams()
+    if posefile.params is not None:
+        try:
+            base = IRBFParams.from_dict(posefile.params)
+        except (TypeError, ValueError, IRBFError) as exc:
+            raise IRBFError(f"{args.handles}: bad parameters ({exc})") from None
+    given = {"distance": args.distance, "n_centers": args.centers, "constraint_mode": args.constraints,
+             "fine_width": args.fine_width, "fine_gap": args.fine_gap}
+    return replace(base, **{k: v for k, v in given.items() if v is not None}).check()
+
+
+def sphere_scale_matrices(scales, nb, source):
+    """Prescribed sphere transforms (nb, 3, 3) from a POSE.json's ``[(index, (3,) scale)]``."""
+    S = np.tile(np.eye(3), (nb, 1, 1))
+    for b, scale in scales:
+        if b >= nb:
+            raise IRBFError(f"{source}: sphere scale for sphere {b}, but these parameters give "
+                            f"{nb} spheres (the POSE.json was made with others)")
+        S[b] = np.diag(scale)
+    return S
+
+
 def cmd_pose(args):
     from .attach import attached_normals, evaluate_anywhere, outside_rule
-    from .handles import check_handles, load_pose_json, load_sel_def
+    from .handles import PoseFile, check_handles, load_pose_file, load_sel_def
     from .metrics import boundary_edge_count, max_constraint_error, stretch_summary
     from .objects import (deformer_for, load_attachment, load_object, posed_normals,
                           save_object, shape_ratios)
-    from .params import IRBFParams
 
     if bool(args.handles) == bool(args.sel or args.def_):
         raise IRBFError("give either --handles POSE.json or both --sel and --def")
@@ -200,18 +233,20 @@ def cmd_pose(args):
     attached = [(load_attachment(src), dst) for src, dst in attach_pairs]
     V, F = obj.points, obj.faces
     timings["load"] = time.perf_counter() - t
-    handles = (load_pose_json(args.handles) if args.handles
-               else load_sel_def(args.sel, args.def_, V.shape[0]))
+    posefile = (load_pose_file(args.handles) if args.handles
+                else PoseFile(load_sel_def(args.sel, args.def_, V.shape[0])))
+    handles = posefile.handles
     check_handles(handles, V.shape[0], source=args.handles or args.sel)
     if args.iterations < 0:
         raise IRBFError(f"--iterations must be >= 0 (got {args.iterations})")
-    params = IRBFParams(distance=args.distance, n_centers=args.centers,
-                        constraint_mode=args.constraints, fine_width=args.fine_width,
-                        fine_gap=args.fine_gap)
+    params = pose_params(args, posefile)
     progress = None if args.quiet else _progress_printer(sys.stderr)
     t = time.perf_counter()
     deformer = deformer_for(obj, params, progress=progress, cache=not args.no_cache)
     timings["precompute"] = time.perf_counter() - t
+    if posefile.sphere_scales:
+        deformer.set_sphere_transforms(sphere_scale_matrices(posefile.sphere_scales,
+                                                             len(deformer.spheres), args.handles))
     deformer.set_handles(handles)
     t = time.perf_counter()
     deformer._solver_data()
@@ -246,7 +281,7 @@ def cmd_pose(args):
             "mesh": str(args.mesh), "output": str(out), "kind": obj.kind,
             "vertices": int(V.shape[0]), "faces": int(F.shape[0]),
             "centers": int(deformer.m), "spheres": int(len(deformer.spheres)),
-            "distance": args.distance, "iterations": int(args.iterations),
+            "distance": params.distance, "iterations": int(args.iterations),
             "constraint_mode": deformer.constraint_mode,
             "constrained_vertices": int(sum(h.vertices.size for h in handles)),
             "max_constraint_error": constraint_error,

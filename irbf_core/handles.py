@@ -68,13 +68,30 @@ def check_handles(handles, n_vertices, source="handles"):
             raise IRBFError(f"{label}: transform is singular (it collapses the handle)")
 
 
-def load_pose_json(path):
-    """Read ``{"handles": [{"vertices": [...], "transform": [[4x4 row-major]]}, ...]}``.
+@dataclass
+class PoseFile:
+    """What a POSE.json holds (:func:`load_pose_file`).
 
-    Returns
-    -------
-    list of Handle
+    Attributes
+    ----------
+    handles : list of Handle
+    params : dict or None
+        The :class:`~irbf_core.IRBFParams` the pose was made with (``to_dict``), when saved.
+    sphere_scales : list of (int, (3,) float64 array)
+        Per-sphere scales (the prescribed ``S_b = diag(scale)``) other than 1.
     """
+
+    handles: list
+    params: dict | None = None
+    sphere_scales: list = field(default_factory=list)
+
+
+def load_pose_file(path):
+    """Read a POSE.json: ``{"handles": [{"vertices": [...], "transform": [[4x4 row-major]]},
+    ...]}``, and, as the editor writes them, ``"params"`` (an object of
+    :class:`~irbf_core.IRBFParams` fields) and ``"sphere_scales"`` (``[{"index": b, "scale":
+    s}]``, s one or three positive numbers). Returns a :class:`PoseFile`; IRBFError naming the
+    file and the field on bad content."""
     path = Path(path)
     if not path.exists():
         raise IRBFError(f"{path}: no such file")
@@ -88,6 +105,9 @@ def load_pose_json(path):
     for k, item in enumerate(doc["handles"]):
         if not isinstance(item, dict) or "vertices" not in item:
             raise IRBFError(f"{path}: handle {k} needs a 'vertices' list")
+        listed = item["vertices"] if isinstance(item["vertices"], list) else [item["vertices"]]
+        if any(isinstance(v, bool) for v in listed):
+            raise IRBFError(f"{path}: handle {k} has true/false where vertex indices belong")
         try:
             vertices = np.asarray(item["vertices"], dtype=np.float64).reshape(-1)
             T = np.asarray(item.get("transform", np.eye(4).tolist()), dtype=np.float64)
@@ -98,15 +118,46 @@ def load_pose_json(path):
         if T.shape != (4, 4):
             raise IRBFError(f"{path}: handle {k} transform must be 4x4 (got shape {T.shape})")
         handles.append(Handle(vertices.astype(np.int64), T, name=str(item.get("name", ""))))
-    return handles
+    params = doc.get("params")
+    if params is not None and not isinstance(params, dict):
+        raise IRBFError(f"{path}: 'params' must be an object of parameters")
+    scales = doc.get("sphere_scales") or []
+    if not isinstance(scales, list):
+        raise IRBFError(f"{path}: 'sphere_scales' must be a list")
+    parsed = []
+    for k, item in enumerate(scales):
+        b = item.get("index") if isinstance(item, dict) else None
+        if isinstance(b, bool) or not isinstance(b, int) or b < 0:
+            raise IRBFError(f"{path}: sphere scale {k} needs an 'index' (a sphere number)")
+        try:
+            scale = np.broadcast_to(np.asarray(item.get("scale"), dtype=np.float64), (3,)).copy()
+        except (TypeError, ValueError):
+            raise IRBFError(f"{path}: sphere scale {k}: 'scale' must be one or three numbers") from None
+        if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise IRBFError(f"{path}: sphere scale {k}: scales must be positive")
+        parsed.append((int(b), scale))
+    return PoseFile(handles, params, parsed)
 
 
-def save_pose_json(path, handles):
-    """Write handles in the format of :func:`load_pose_json` (atomically)."""
+def load_pose_json(path):
+    """The handles (list of :class:`Handle`) of a POSE.json (:func:`load_pose_file`)."""
+    return load_pose_file(path).handles
+
+
+def save_pose_json(path, handles, params=None, sphere_scales=None):
+    """Write handles in the format of :func:`load_pose_file` (atomically), with the parameters
+    (an :class:`~irbf_core.IRBFParams`) and the per-sphere scales ((nb, 3) array) the pose was
+    made with, so that ``irbf pose`` gives the same pose."""
     from .mesh_io import atomic_write
 
     doc = {"handles": [{"name": h.name, "vertices": h.vertices.tolist(),
                         "transform": h.transform.tolist()} for h in handles]}
+    if params is not None:
+        doc["params"] = params.to_dict()
+    if sphere_scales is not None:
+        S = np.asarray(sphere_scales, dtype=np.float64).reshape(-1, 3)
+        doc["sphere_scales"] = [{"index": int(b), "scale": S[b].tolist()}
+                                for b in np.flatnonzero(np.any(S != 1.0, axis=1))]
     atomic_write(path, json.dumps(doc, indent=1).encode())
 
 

@@ -1402,13 +1402,15 @@ class EditorModel:
         return self._save("session", target, lambda: session.write_session(target, doc, mesh, V, F))
 
     def export_pose(self, path=None):
-        """Write the handles as a POSE.json for ``irbf pose``."""
+        """Write the handles, the parameters and the sphere scales as a POSE.json: ``irbf pose
+        MESH --handles POSE.json`` then gives the editor's pose."""
         self._require_mesh()
         if not self.doc.handles:
             raise IRBFError("no handles to export")
         target = saving.save_target(path, self.save_folder, f"{self.stem()}-pose.json")
         handles = [Handle(h.vertices, h.transform, name=h.name) for h in self.doc.handles]
-        return self._save("pose", target, lambda: save_pose_json(target, handles))
+        params, scales = self.doc.params, self.doc.sphere_scales
+        return self._save("pose", target, lambda: save_pose_json(target, handles, params, scales))
 
     def export_animation(self, path=None):
         """Bake the keys at the timeline's fps (every frame solved warm-started until converged)

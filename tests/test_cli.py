@@ -120,7 +120,19 @@ def error_cases(tmp_path, mesh, pose):
     garbage.write_bytes(np.random.default_rng(0).bytes(4096))
     empty = tmp_path / "empty.off"
     empty.write_text("")
+    booleans = tmp_path / "booleans.json"
+    booleans.write_text(json.dumps({"handles": [{"vertices": [True, False]}]}))
+    bad_scale = tmp_path / "scale.json"
+    bad_scale.write_text(json.dumps({"handles": [{"vertices": [0]}],
+                                     "sphere_scales": [{"index": 0, "scale": [1, -1, 1]}]}))
+    far_sphere = tmp_path / "far.json"
+    far_sphere.write_text(json.dumps({"handles": [{"vertices": [0]}, {"vertices": [5]}],
+                                      "sphere_scales": [{"index": 10 ** 6, "scale": 2}]}))
     return {
+        "booleans as vertices": ([mesh, "--handles", booleans], "true/false"),
+        "negative sphere scale": ([mesh, "--handles", bad_scale], "scales must be positive"),
+        "sphere past the last": ([mesh, "--handles", far_sphere, "--centers", "40", "--quiet"],
+                                 "sphere 1000000"),
         "missing mesh": ([tmp_path / "nope.obj", "--handles", pose], "no such file"),
         "missing pose": ([mesh, "--handles", tmp_path / "nope.json"], "no such file"),
         "unreadable mesh": ([garbage, "--handles", pose], "garbage.obj"),
@@ -133,7 +145,8 @@ def error_cases(tmp_path, mesh, pose):
 
 
 @pytest.mark.parametrize("case", ["missing mesh", "missing pose", "unreadable mesh", "empty mesh",
-                                  "bad json", "index out of range", "nan transform"])
+                                  "bad json", "index out of range", "nan transform",
+                                  "booleans as vertices", "negative sphere scale", "sphere past the last"])
 def test_errors_are_one_line_without_traceback(capsule_files, tmp_path, case):
     mesh, pose, *_ = capsule_files
     args, expected = error_cases(tmp_path, mesh, pose)[case]

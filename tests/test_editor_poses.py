@@ -44,3 +44,39 @@ def test_store_apply_and_keep_poses_in_the_session(tmp_path):
         m.store_pose("  ")
     m.delete_pose("reach")
     assert m.doc.poses == {}
+
+
+def test_an_exported_pose_gives_the_editors_pose_through_irbf_pose(tmp_path, monkeypatch):
+    # Export POSE.json held the handles only: a pose made with another h and a scaled sphere
+    # came out of irbf pose up to 19% of the diagonal away from the editor's (the elephant).
+    from irbf_core import load_mesh
+    from irbf_core.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    m = EditorModel(params=IRBFParams(n_centers=60), cache=tmp_path / "cache", background=False)
+    mesh = fork_file(tmp_path)
+    m.open_mesh(mesh)
+    V = m.V
+    m.add_handle(V[np.argmin(V[:, 2])], 0.2, anchor=True)
+    k = m.add_handle(V[np.argmax(V[:, 2] - 10 * V[:, 0])], 0.08)
+    T = np.eye(4)
+    T[1, 3] = 0.25
+    m.set_handle_transform(k, T, record=True)
+    m.set_param("h", 0.25)
+    m.set_sphere_scale(int(np.argmax(m.deformer.spheres.radii)), 1.6)
+    m.settle()
+    for _ in range(30):  # the editor's pose, converged
+        m.step()
+    assert m.export_pose("p.json") == "saved"
+    assert main(["pose", str(mesh), "--handles", "p.json", "--iterations", "300", "--quiet",
+                 "-o", "cli.ply"]) == 0
+    U, _ = load_mesh(tmp_path / "cli.ply")
+    diag = float(np.linalg.norm(np.ptp(V, axis=0)))
+    assert np.abs(U - m.posed_vertices()).max() < 1e-4 * diag  # 7e-3 with the handles alone
+    # an option given on the command line still wins over the file's
+    assert main(["pose", str(mesh), "--handles", "p.json", "--distance", "fmm", "--quiet",
+                 "--report", "r.json", "-o", "fmm.ply"]) == 0
+    import json
+
+    assert json.loads((tmp_path / "r.json").read_text())["distance"] == "fmm"
+
