@@ -71,6 +71,7 @@ def load_mesh(path):
                         + ", ".join("." + e for e in MESH_EXTENSIONS) + ")")
     if path.stat().st_size == 0:
         raise IRBFError(f"{path}: file is empty")
+    check_format_matches_extension(path, ext)
     try:
         # maintain_order: trimesh's OBJ reader otherwise drops unreferenced vertices, and the
         # promise is an output with the input's vertex count and order.
@@ -91,6 +92,38 @@ def load_mesh(path):
     if ext == "stl" and F.size:
         V, F = merge_coincident_vertices(V, F)
     return validate_mesh(V, F, name=str(path))
+
+
+def sniff_format(path):
+    """The format a file's first bytes say it holds (``"off"``, ``"ply"``, ``"glb"``, ASCII
+    ``"stl"`` or ``"obj"``), or None when they say nothing sure (a binary STL, say)."""
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    if head.startswith(b"glTF"):
+        return "glb"
+    text = head.decode("ascii", errors="replace")
+    words = [line.split()[0] for line in text.splitlines()
+             if line.strip() and not line.lstrip().startswith("#")]
+    if not words:
+        return None
+    first = words[0]
+    if first == "ply":
+        return "ply"
+    if first.endswith("OFF") and len(first) <= 5:  # OFF, COFF, NOFF, CNOFF, STOFF
+        return "off"
+    if first == "solid" and "facet" in text:
+        return "stl"
+    if first in ("v", "vn", "vt", "f", "o", "g", "mtllib", "usemtl", "s"):
+        return "obj"
+    return None
+
+
+def check_format_matches_extension(path, ext):
+    """IRBFError when the content is another format than the extension says: a parser of the
+    wrong format reads nothing and the message would be about that ("no points")."""
+    found = sniff_format(path)
+    if found is not None and found != ext:
+        raise IRBFError(f"{path}: holds a .{found} file, not .{ext} (rename it to end in .{found})")
 
 
 def merge_coincident_vertices(V, F):

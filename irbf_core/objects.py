@@ -94,6 +94,16 @@ def object_kind(path):
     return "mesh"
 
 
+def _check_content(path):
+    """A text or tagged file whose content is another format than its extension: one line
+    that says so (:func:`~irbf_core.mesh_io.check_format_matches_extension`)."""
+    from .mesh_io import check_format_matches_extension
+
+    ext = path.suffix.lower().lstrip(".")
+    if ext in ("obj", "off", "ply") and path.is_file() and path.stat().st_size > 0:
+        check_format_matches_extension(path, ext)
+
+
 def load_object(path, support_resolution=None):
     """Read a mesh, a point cloud or a tetrahedral mesh, with its support surface.
 
@@ -124,6 +134,7 @@ def load_object(path, support_resolution=None):
     if ext not in OBJECT_EXTENSIONS:
         raise IRBFError(f"{path}: unsupported extension '.{ext}' (use one of: "
                         + ", ".join("." + e for e in OBJECT_EXTENSIONS) + ")")
+    _check_content(path)  # before the cloud/mesh test reads it
     kind = object_kind(path)
     if kind == "volume":
         return volume_object(read_volume_mesh(path), str(path))
@@ -140,6 +151,7 @@ def load_attachment(path):
     path = Path(path)
     if not path.exists():
         raise IRBFError(f"{path}: no such file")
+    _check_content(path)  # before the cloud/mesh test reads it
     kind = object_kind(path)
     if kind == "volume":
         volume = read_volume_mesh(path)

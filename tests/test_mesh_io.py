@@ -36,6 +36,25 @@ def test_every_format_keeps_the_shape_at_any_size(tmp_path, ext, size):
     assert error <= 1e-7 * np.ptp(V, axis=0).max()  # float32 (STL, GLB, PLY) or the text's digits
 
 
+@pytest.mark.parametrize("written, named", [("off", "obj"), ("obj", "off"), ("ply", "obj"),
+                                            ("stl", "off"), ("glb", "ply")])
+def test_a_file_named_as_another_format_says_which_it_holds(tmp_path, written, named):
+    # An OFF file named .obj read as OBJ gave "no points", about nothing the user did.
+    from irbf_core.objects import load_object
+
+    V, F = capsule(count=(6, 6))
+    save_mesh(tmp_path / f"m.{written}", V, F)
+    if written == "stl":  # trimesh writes binary STL; an ASCII one says so in its text
+        import trimesh
+
+        (tmp_path / "m.stl").write_text(trimesh.exchange.stl.export_stl_ascii(trimesh.Trimesh(V, F)))
+    wrong = tmp_path / f"m_{written}.{named}"
+    wrong.write_bytes((tmp_path / f"m.{written}").read_bytes())
+    for read in (load_mesh, load_object):
+        with pytest.raises(IRBFError, match=rf"holds a \.{written} file, not \.{named} \(rename it"):
+            read(wrong)
+
+
 def test_save_refuses_to_overwrite_when_asked(tmp_path):
     V, F = capsule(count=(6, 6))
     path = tmp_path / "m.obj"
