@@ -102,6 +102,30 @@ def plane_view(model):
 
 
 
+#: Shapes whose size lies outside this range are drawn scaled by a power of ten: ImGuizmo (the
+#: gizmos) draws nothing for a scene of 1e-5 across (it compares lengths with absolute
+#: tolerances); Polyscope itself draws any size.
+DRAWN_SIZES = (1e-2, 1e4)
+
+
+def display_scale(V):
+    """The factor (a power of ten, 1 for most shapes) by which the view draws a shape of
+    points ``V`` (n, 3), so that the drawn scene is between 0.1 and 100 across."""
+    size = float(np.max(np.ptp(np.asarray(V, dtype=np.float64), axis=0)))
+    if not np.isfinite(size) or size <= 0 or DRAWN_SIZES[0] <= size <= DRAWN_SIZES[1]:
+        return 1.0
+    return float(10.0 ** -np.round(np.log10(size)))
+
+
+def scaled_matrix(G, s):
+    """``D G D^-1`` with ``D = diag(s, s, s, 1)``: a transform of the user's frame as the same
+    motion of the drawn scene (its translation times s)."""
+    G = np.array(G, dtype=np.float64)
+    G[:3, 3] *= s
+    G[3, :3] /= s
+    return G
+
+
 def first_sphere_hit(origin, direction, centers, radii):
     """Index of the first sphere (centres (nb, 3), radii (nb,)) that the ray ``origin +
     t direction``, t >= 0, enters, or -1 (a ray starting inside a sphere meets it at once)."""
@@ -151,8 +175,17 @@ class EditorView:
         self.centers_field = model.params.n_centers
         self.layout = window.layout(*window.FALLBACK_SIZE)
         self.demo_axes = None         # the scene's axes are a demo's (z-up); set on each new mesh
+        self.scale = 1.0              # the drawn scene is the user's frame times this (display_scale)
 
     # ------------------------------------------------------------------ scene
+    def shown(self, P):
+        """Points of the user's frame (k, 3) as drawn (times :attr:`scale`)."""
+        return P if self.scale == 1.0 else P * np.asarray(self.scale, dtype=np.asarray(P).dtype)
+
+    def unshown(self, P):
+        """Drawn points (k, 3) (a pick, the camera) in the user's frame."""
+        return P if self.scale == 1.0 else np.asarray(P, dtype=np.float64) / self.scale
+
     def _sync_scene(self, pose_changed=False):
         import polyscope as ps
 
@@ -162,11 +195,12 @@ class EditorView:
         if self.drawn_mesh is not m.V:
             ps.remove_all_structures()
             self._remove_gizmos()
+            self.scale = display_scale(m.V)
             if m.is_cloud:
-                self.mesh = ps.register_point_cloud("shape", m.V, radius=point_radius(m.V),
+                self.mesh = ps.register_point_cloud("shape", self.shown(m.V), radius=point_radius(m.V),
                                                     color=tuple(colors.BASE_COLOR))
             else:
-                self.mesh = ps.register_surface_mesh("shape", m.V, m.F, smooth_shade=True,
+                self.mesh = ps.register_surface_mesh("shape", self.shown(m.V), m.F, smooth_shade=True,
                                                      color=tuple(colors.BASE_COLOR))
             self.drawn_mesh = m.V
             self._attached_drawn = None
@@ -202,9 +236,9 @@ class EditorView:
     def update_shape(self, P):
         """Move the drawn shape's points (mesh vertices or cloud points) to ``P`` (n, 3)."""
         if self.model.is_cloud:
-            self.mesh.update_point_positions(P)
+            self.mesh.update_point_positions(self.shown(P))
         else:
-            self.mesh.update_vertex_positions(P)
+            self.mesh.update_vertex_positions(self.shown(P))
 
     def _draw_attached(self, pose_changed=False):
         """The attached objects, as meshes or points, where the pose puts them."""
@@ -220,19 +254,19 @@ class EditorView:
                     ps.remove_point_cloud(name)
             for name, a, P in zip(names, m.attached, m.attached_posed):
                 if a.faces.size:
-                    ps.register_surface_mesh(name, P, a.faces, smooth_shade=True,
+                    ps.register_surface_mesh(name, self.shown(P), a.faces, smooth_shade=True,
                                              color=tuple(colors.ATTACHED_COLOR))
                 else:
-                    ps.register_point_cloud(name, P, radius=point_radius(a.points),
+                    ps.register_point_cloud(name, self.shown(P), radius=point_radius(a.points),
                                             color=tuple(colors.ATTACHED_COLOR))
             self._attached_drawn = names
             return
         if pose_changed:
             for name, a, P in zip(names, m.attached, m.attached_posed):
                 if a.faces.size:
-                    ps.get_surface_mesh(name).update_vertex_positions(P)
+                    ps.get_surface_mesh(name).update_vertex_positions(self.shown(P))
                 else:
-                    ps.get_point_cloud(name).update_point_positions(P)
+                    ps.get_point_cloud(name).update_point_positions(self.shown(P))
 
     def colors_key(self):
         """What the vertex colours depend on besides the pose."""
@@ -267,20 +301,20 @@ class EditorView:
                 if h.anchor:
                     continue
                 g = ps.add_transformation_gizmo(f"handle {k}")
-                g.set_transform(h.gizmo_matrix())
+                g.set_transform(scaled_matrix(h.gizmo_matrix(), self.scale))
                 g.set_allow_translation(mode == "translate")
                 g.set_allow_rotation(mode == "rotate")
                 g.set_allow_scaling(mode == "scale")
                 g.set_allow_nonuniform_scaling(mode == "scale")
                 g.set_interact_in_local_space(m.display.gizmo_space == "local")
                 g.set_enabled(True)
-                self.gizmos[k] = (g, h.gizmo_matrix())
+                self.gizmos[k] = (g, scaled_matrix(h.gizmo_matrix(), self.scale))
             self._gizmo_layout = layout
             return
         for k, (g, last) in self.gizmos.items():
             if k >= len(m.handles):
                 continue
-            M = m.handles[k].gizmo_matrix()
+            M = scaled_matrix(m.handles[k].gizmo_matrix(), self.scale)
             if k != self.dragging and not np.allclose(M, last, atol=1e-12):
                 g.set_transform(M)
                 self.gizmos[k] = (g, M)
@@ -306,16 +340,16 @@ class EditorView:
                m.display.sphere_transparency, m.selected_sphere)
         if key == self._spheres_key:
             if pose_changed and m.display.show_spheres:
-                ps.get_point_cloud("spheres").update_point_positions(sphere_pos())
+                ps.get_point_cloud("spheres").update_point_positions(self.shown(sphere_pos()))
             if pose_changed and m.display.show_centers:
-                ps.get_point_cloud("centers").update_point_positions(center_pos())
+                ps.get_point_cloud("centers").update_point_positions(self.shown(center_pos()))
             return
         self._spheres_key = key
         self.mesh.set_transparency(0.45 if m.display.show_spheres else 1.0)
         if m.display.show_spheres:
-            pc = ps.register_point_cloud("spheres", sphere_pos(), enabled=True,
+            pc = ps.register_point_cloud("spheres", self.shown(sphere_pos()), enabled=True,
                                          transparency=m.display.sphere_transparency)
-            pc.add_scalar_quantity("radius", radii)
+            pc.add_scalar_quantity("radius", radii * self.scale)
             pc.set_point_radius_quantity("radius", autoscale=False)
             sel = np.zeros(len(radii))
             if 0 <= m.selected_sphere < len(radii):
@@ -324,7 +358,7 @@ class EditorView:
         elif ps.has_point_cloud("spheres"):
             ps.remove_point_cloud("spheres")
         if m.display.show_centers:
-            ps.register_point_cloud("centers", center_pos(), enabled=True, radius=0.004,
+            ps.register_point_cloud("centers", self.shown(center_pos()), enabled=True, radius=0.004,
                                     color=(0.1, 0.6, 0.3))
         elif ps.has_point_cloud("centers"):
             ps.remove_point_cloud("centers")
@@ -349,17 +383,17 @@ class EditorView:
                 or not ps.has_surface_mesh("compare"):
             label = m.display.compare_method
             if m.is_cloud:
-                mesh = ps.register_point_cloud("compare", P + offset, radius=point_radius(m.V),
+                mesh = ps.register_point_cloud("compare", self.shown(P + offset), radius=point_radius(m.V),
                                                color=(0.55, 0.7, 0.95))
             else:
-                mesh = ps.register_surface_mesh("compare", P + offset, m.F, smooth_shade=True,
+                mesh = ps.register_surface_mesh("compare", self.shown(P + offset), m.F, smooth_shade=True,
                                                 color=(0.55, 0.7, 0.95))
             mesh.set_transparency(0.4 if layout == "ghost" else 1.0)
             log.info("showing the %s pose %s", label, layout)
         elif m.is_cloud:
-            ps.get_point_cloud("compare").update_point_positions(P + offset)
+            ps.get_point_cloud("compare").update_point_positions(self.shown(P + offset))
         else:
-            ps.get_surface_mesh("compare").update_vertex_positions(P + offset)
+            ps.get_surface_mesh("compare").update_vertex_positions(self.shown(P + offset))
         self._compare_drawn = state
 
     def set_compare(self, method, layout=None):
@@ -389,7 +423,8 @@ class EditorView:
         if m.display.tool not in ("brush", "density") or self.hover is None or self.hover[0] != "shape":
             return None
         cam = ps.get_view_camera_parameters()
-        depth = float(np.dot(self.hover[1] - np.asarray(cam.get_position()), cam.get_look_dir()))
+        eye = self.unshown(np.asarray(cam.get_position(), dtype=np.float64))
+        depth = float(np.dot(self.hover[1] - eye, cam.get_look_dir()))
         if depth <= 0:
             return None
         pixels = m.display.brush_radius * m.diagonal() * self.layout.height / (
@@ -424,6 +459,7 @@ class EditorView:
             P = np.vstack([P, m.compare_posed + self.compare_offset])
         elif m.display.compare_method is not None and m.display.compare_layout == "beside":
             P = np.vstack([P, P + self.compare_offset])
+        P = self.shown(P)
         lo, hi = P.min(axis=0), P.max(axis=0)
         cam = ps.get_view_camera_parameters()
         W, H = self.layout.width, self.layout.height
@@ -501,7 +537,7 @@ class EditorView:
                 continue
             G = np.asarray(g.get_transform(), dtype=np.float64)
             if not np.allclose(G, last, atol=1e-9):
-                self.drag(k, G)
+                self.drag(k, scaled_matrix(G, 1.0 / self.scale))
                 self.gizmos[k] = (g, G)
 
     def drag(self, k, G):
@@ -537,15 +573,20 @@ class EditorView:
         return psim.IsPopupOpen("", psim.ImGuiPopupFlags_AnyPopupId | psim.ImGuiPopupFlags_AnyPopupLevel)
 
     def _pick(self):
-        """(structure name, world position, local index) under the mouse, or None."""
-        import polyscope as ps
+        """(structure name, position in the user's frame, local index) under the mouse, or None."""
         import polyscope.imgui as psim
 
-        x, y = psim.GetMousePos()
-        pick = ps.pick(screen_coords=(x, y))
+        return self._pick_at(psim.GetMousePos())
+
+    def _pick_at(self, screen_xy):
+        """(structure name, position in the user's frame, local index) at pixel ``screen_xy``."""
+        import polyscope as ps
+
+        pick = ps.pick(screen_coords=tuple(map(float, screen_xy)))
         if not pick.is_hit:
             return None
-        return pick.structure_name, np.asarray(pick.position, dtype=np.float64), int(pick.local_index)
+        return pick.structure_name, self.unshown(np.asarray(pick.position, dtype=np.float64)), \
+            int(pick.local_index)
 
     def _click_mouse(self):
         """Clicks with a modifier: Shift adds a handle, Alt selects one, Ctrl a sphere. The
@@ -581,7 +622,7 @@ class EditorView:
         if self.trackers is None or not m.display.show_spheres:
             return -1
         _, sphere_pos, _, radii = self.trackers
-        origin = np.asarray(ps.get_view_camera_parameters().get_position(), dtype=np.float64)
+        origin = self.unshown(np.asarray(ps.get_view_camera_parameters().get_position(), dtype=np.float64))
         direction = np.asarray(ps.screen_coords_to_world_ray(tuple(map(float, screen_xy))), dtype=np.float64)
         b = first_sphere_hit(origin, direction, sphere_pos(), radii)
         if b >= 0:

@@ -133,6 +133,47 @@ def test_ctrl_click_selects_the_sphere_under_the_cursor_inside_the_shape(view):
     assert view.select_sphere_at((1.0, 1.0)) == -1 and m.selected_sphere == chosen[-1]
 
 
+@pytest.mark.parametrize("size", [1e-6, 1e6])
+def test_a_tiny_or_huge_shape_has_gizmos_that_drag_it(egl, tmp_path, size):
+    # ImGuizmo drew no gizmo for a scene 1e-5 across: the view draws such a shape scaled by a
+    # power of ten, and maps picks, gizmos and the camera back to the user's frame.
+    from irbf_editor.app import build
+
+    V, F = tuning_fork(subdivisions=2)
+    V = V * size
+    save_mesh(tmp_path / "fork.obj", V, F)
+    v = build([str(tmp_path / "fork.obj"), "--no-cache"], backend="openGL3_egl")
+    m = v.model
+    m.wait()
+    ps.set_up_dir("z_up")
+    ps.set_front_dir("neg_y_front")
+    ticks(3)
+    assert v.scale != 1.0 and 0.1 < v.scale * np.ptp(m.V, axis=0).max() < 100
+    m.add_handle(m.V[np.argmin(m.V[:, 2])], 0.2 * size, anchor=True)
+    k = v.add_handle_at(m.V[np.argmax(m.V[:, 2] - 10 * m.V[:, 0])])
+    ticks(5)
+    with_gizmo = ps.screenshot_to_buffer(transparent_bg=False, include_UI=True).astype(int)
+    gizmo, last = v.gizmos[k]
+    gizmo.set_enabled(False)
+    ticks(2)
+    without = ps.screenshot_to_buffer(transparent_bg=False, include_UI=True).astype(int)
+    gizmo.set_enabled(True)
+    drawn = np.any(np.abs(with_gizmo - without) > 40, axis=2)
+    assert drawn.sum() > 200  # the gizmo's arrows and rings
+    # a pick lands on the shape in the user's frame
+    hit = v._pick_at(screen_point(v.shown(m.V[m.handles[k].vertices].mean(axis=0))))
+    assert hit is not None and np.linalg.norm(hit[1] - m.V[m.handles[k].vertices].mean(axis=0)) < 0.1 * size
+    # dragging the gizmo 0.3 of the fork's size along x moves the handle by that, in user units
+    G = last.copy()
+    G[0, 3] += 0.3 * size * v.scale
+    gizmo.set_transform(G)
+    ticks(30)
+    v.end_drag()
+    assert np.allclose(m.handles[k].transform[0, 3], 0.3 * size, rtol=1e-6)
+    tip = m.handles[k].vertices
+    assert np.allclose(m.posed[tip, 0] - m.V[tip, 0], 0.3 * size, rtol=0.05)
+
+
 def test_first_sphere_hit_is_the_nearest_entry_along_the_ray():
     from irbf_editor.app import first_sphere_hit
 
