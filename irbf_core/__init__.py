@@ -18,7 +18,8 @@ from .errors import Cancelled, IRBFError
 from .flat import flat_plane, is_flat, planar_axes
 from .export import (frame_path, is_sequence_pattern, read_glb_animation, write_glb,
                      plural, stale_frames, write_sequence)
-from .handles import Handle, PoseFile, load_pose_file, load_pose_json, load_sel_def, save_pose_json
+from .handles import (Handle, PoseFile, load_pose_file, load_pose_json, load_sel_def,
+                      parse_sphere_scales, save_pose_json)
 from .mesh_io import atomic_write, load_mesh, mesh_hash, save_mesh
 from .metrics import VertexStretch, neighbour_edges, neighbour_stretch
 from .objects import (PoseObject, deformer_for, load_attachment, load_object, posed_normals,
@@ -36,7 +37,7 @@ from .transforms import interpolate, nudge, transform_fields, transform_from_fie
 from .version import __version__
 
 __all__ = ["Deformer", "IRBFParams", "Handle", "IRBFError", "Cancelled", "load_mesh",
-           "save_mesh", "load_pose_json", "load_pose_file", "PoseFile", "save_pose_json", "load_sel_def", "atomic_write",
+           "save_mesh", "load_pose_json", "load_pose_file", "PoseFile", "parse_sphere_scales", "save_pose_json", "load_sel_def", "atomic_write",
            "cache_dir", "mesh_hash", "warm_cache", "warm_kernels", "single_threaded",
            "limit_process_threads", "DISTANCE_METHODS", "DISTANCE_LABELS",
            "SAMPLING_METHODS", "VertexStretch", "creature", "tuning_fork",

@@ -124,19 +124,29 @@ def load_pose_file(path):
     scales = doc.get("sphere_scales") or []
     if not isinstance(scales, list):
         raise IRBFError(f"{path}: 'sphere_scales' must be a list")
-    parsed = []
-    for k, item in enumerate(scales):
-        b = item.get("index") if isinstance(item, dict) else None
+    return PoseFile(handles, params, parse_sphere_scales(scales, str(path)))
+
+
+def parse_sphere_scales(items, where):
+    """Per-sphere scales as files write them (a POSE.json, a session): a list of ``{"index":
+    b, "scale": s}`` with b a sphere number and s one or three positive numbers. Returns
+    [(b, (3,) float64 array)]; IRBFError naming ``where`` and the entry otherwise."""
+    out = []
+    for k, item in enumerate(items):
+        label = f"{where}: sphere scale {k}"
+        if not isinstance(item, dict):
+            raise IRBFError(f"{label} must be an object with 'index' and 'scale'")
+        b = item.get("index")
         if isinstance(b, bool) or not isinstance(b, int) or b < 0:
-            raise IRBFError(f"{path}: sphere scale {k} needs an 'index' (a sphere number)")
+            raise IRBFError(f"{label}: 'index' must be a sphere index, not {json.dumps(b)}")
         try:
             scale = np.broadcast_to(np.asarray(item.get("scale"), dtype=np.float64), (3,)).copy()
         except (TypeError, ValueError):
-            raise IRBFError(f"{path}: sphere scale {k}: 'scale' must be one or three numbers") from None
+            raise IRBFError(f"{label}: 'scale' must be one or three numbers") from None
         if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise IRBFError(f"{path}: sphere scale {k}: scales must be positive")
-        parsed.append((int(b), scale))
-    return PoseFile(handles, params, parsed)
+            raise IRBFError(f"{label}: scales must be positive")
+        out.append((int(b), scale))
+    return out
 
 
 def load_pose_json(path):

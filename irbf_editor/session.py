@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from irbf_core import IRBFError, IRBFParams, atomic_write, cache_dir
+from irbf_core import IRBFError, IRBFParams, atomic_write, cache_dir, parse_sphere_scales
 
 from .document import Document, EditorHandle, Key, mesh_hash
 
@@ -68,27 +68,6 @@ def _integers(value):
     if not items or any(isinstance(v, bool) or not isinstance(v, int) for v in items):
         return None
     return np.asarray(items, dtype=np.int64)
-
-
-def sphere_scale_items(items, where):
-    """The sphere scales of a session, checked: a list of ``{"index": b, "scale": s}`` with b a
-    sphere index and s one or three positive numbers; returns [(b, (3,) array)]."""
-    out = []
-    for k, item in enumerate(items):
-        label = f"{where}: sphere scale {k}"
-        if not isinstance(item, dict):
-            raise IRBFError(f"{label} must be an object with 'index' and 'scale'")
-        b = item.get("index")
-        if isinstance(b, bool) or not isinstance(b, int) or b < 0:
-            raise IRBFError(f"{label}: 'index' must be a sphere index, not {json.dumps(b)}")
-        try:
-            scale = np.broadcast_to(np.asarray(item.get("scale"), dtype=np.float64), (3,)).copy()
-        except (TypeError, ValueError):
-            raise IRBFError(f"{label}: 'scale' must be one or three numbers") from None
-        if not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise IRBFError(f"{label}: scales must be positive")
-        out.append((int(b), scale))
-    return out
 
 
 def _matrix(value, where):
@@ -235,7 +214,7 @@ def document_from_dict(data, V, where):
     attachments = _container(data, "attachments", list, where)
     if not all(isinstance(a, str) for a in attachments):
         raise IRBFError(f"{where}: attachments must be a list of paths")
-    scales = sphere_scale_items(_container(data, "sphere_scales", list, where), where)
+    scales = parse_sphere_scales(_container(data, "sphere_scales", list, where), where)
     doc = Document(params=params, handles=handles, keys=keys, time=_number(data, "time", 0.0, where),
                    attachments=list(attachments),
                    poses=poses, symmetry=symmetry, mirror_posing=bool(data.get("mirror_posing", False)),
