@@ -190,7 +190,8 @@ def test_quick_taps_at_one_frame_per_second_are_not_lost(slow_editor):
     while time.time() < deadline and (tmp / "editor.log").read_text().count("undone") < 3:
         time.sleep(0.5)
     text = (tmp / "editor.log").read_text()
-    assert text.count("added handle") == 3 and text.count("undone") == 3, text[-3000:]
+    # three handles added, and each undo says which one it took back
+    assert text.count("INFO added handle") == 3 and text.count("undone: added handle") == 3, text[-3000:]
     assert "nothing to undo" not in text
     # no .polyscope.ini or imgui.ini left in the working folder
     assert not (tmp / ".polyscope.ini").exists() and not (tmp / "imgui.ini").exists()
