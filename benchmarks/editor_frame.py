@@ -3,7 +3,7 @@ beside libigl's ARAP measured in the same run.
 
     python benchmarks/editor_frame.py [--mesh armadillo.obj] [--frames 120] [--iterations 10]
                                       [--busy N] [--busy-kind python|blas] [--distance NAME]
-                                      [--set fine_width=0.5,...]
+                                      [--set fine_width=0.5,...] [--distortion]
 
 A frame is what ``EditorModel.step`` does during a drag: move the handles
 (``set_handle_transforms``), ``iterations`` warm-started local/global iterations and the display
@@ -15,7 +15,7 @@ worst frame, the display's median share of a frame, the first frame after a new 
 (``igl.arap_solve`` with ``max_iter = 1``) on the same mesh and constraints. ``--busy N`` runs
 N busy neighbour processes for the whole measurement: a Python loop (one core each), or numpy
 matrix products (``blas``: BLAS threads); ``--busy-niceness 10`` runs them at the priority of
-the editor's warming processes.
+the editor's warming processes. ``--distortion`` also times the heat map after each frame.
 """
 from __future__ import annotations
 
@@ -58,7 +58,8 @@ def arap_iteration(V, F, handles, repeat=5):
 
 
 def main():
-    from irbf_core import Deformer, Handle, IRBFParams, load_mesh, single_threaded, warm_kernels
+    from irbf_core import (Deformer, Handle, IRBFParams, VertexStretch, load_mesh, single_threaded,
+                           warm_kernels)
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mesh", default="armadillo.obj")
@@ -70,6 +71,9 @@ def main():
     ap.add_argument("--busy-kind", choices=["python", "blas"], default="python")
     ap.add_argument("--busy-niceness", type=int, default=0,
                     help="niceness of the neighbours (10: as the editor's warming processes)")
+    ap.add_argument("--distortion", action="store_true",
+                    help="also the heat map's per-vertex stretch after each frame, as the editor "
+                         "computes it with 'colour by distortion' on (timed apart)")
     args = ap.parse_args()
     require_data()
     V, F = load_mesh(DATA / "meshes" / args.mesh)
@@ -85,7 +89,8 @@ def main():
     try:
         time.sleep(0.5 if others else 0.0)
 
-        displays = []
+        displays, distortions = [], []
+        stretch = VertexStretch(V, F) if args.distortion else None
 
         def frame(T, handles=None):
             t = time.perf_counter()
@@ -99,6 +104,10 @@ def main():
                 d.display_vertices()
             end = time.perf_counter()
             displays.append(end - shown)
+            if stretch is not None:  # EditorModel._update_distortion, after the timed step
+                t_heat = time.perf_counter()
+                stretch(d.display_vertices(precise=True))
+                distortions.append(time.perf_counter() - t_heat)
             return end - t
 
         T = np.eye(4)
@@ -130,6 +139,9 @@ def main():
     print(f"{np.median(frames):11.2f} ms {1e3 * np.median(displays):11.2f} ms "
           f"{frames.max():9.2f} ms {np.median(refactor):12.2f} ms {refactor.max():11.2f} ms "
           f"{1e3 * first_open:9.2f} ms {1e3 * arap:5.1f} ms {np.median(frames) / (1e3 * arap):14.3f}")
+    if distortions:
+        print(f"heat map (precise display and per-vertex stretch) after each frame: median "
+              f"{1e3 * np.median(distortions):.2f} ms, worst {1e3 * np.max(distortions):.2f} ms")
 
 
 if __name__ == "__main__":
