@@ -284,6 +284,8 @@ def read_session_object(path):
                         "(content hash differs)")
     try:
         doc, pending = document_from_dict(data, obj.points, str(path))
+    except IRBFError:  # already one line naming the file and the field (a ValueError too)
+        raise
     except (TypeError, ValueError, KeyError, AttributeError, IndexError) as exc:
         # a field of a kind no check above foresaw: still one line, naming the file
         raise IRBFError(f"{path}: not a readable session ({type(exc).__name__}: {exc})") from None

@@ -150,6 +150,7 @@ def test_bad_sessions_say_which_file_and_what(fork, tmp_path, change, message):
     with pytest.raises(IRBFError, match=message) as info:
         session.read_session(f)
     assert "bad.json" in str(info.value) and "\n" not in str(info.value)
+    assert "not a readable session" not in str(info.value)  # said once, not wrapped again
 
 
 def test_a_session_moved_with_its_mesh_opens_from_its_new_folder(fork, tmp_path):
