@@ -293,12 +293,15 @@ class EditorView:
 
         m = self.model
         mode = m.display.gizmo_mode
+        # With a brush the gizmos are gone: a stroke over the region's centroid, where its
+        # gizmo sits, grabbed the gizmo and dragged the handle instead of painting.
+        painting = m.display.tool != "select"
         layout = (tuple((k, h.anchor, h.vertices.size) for k, h in enumerate(m.handles)),
-                  mode, m.display.gizmo_space)
+                  mode, m.display.gizmo_space, painting)
         if layout != self._gizmo_layout and self.dragging is None:
             self._remove_gizmos()
             for k, h in enumerate(m.handles):
-                if h.anchor:
+                if h.anchor or painting:
                     continue
                 g = ps.add_transformation_gizmo(f"handle {k}")
                 g.set_transform(scaled_matrix(h.gizmo_matrix(), self.scale))
@@ -793,6 +796,7 @@ def build(argv=None, backend=None):
         ps.remove_all_transformation_gizmos()
     else:
         ps.set_use_prefs_file(False)  # no .polyscope.ini / imgui.ini in the working folder
+        ps.set_program_name("irbf-editor")  # the window's title, read when the window opens
         ps.set_window_size(*window.initial_window_size(window.screen_size(),
                                                        window.load_window_prefs()))
         with native_output_held():  # a failed start prints its own lines: one of ours instead

@@ -71,13 +71,17 @@ MOUSE_BINDINGS = (
     ("Shift+click", "add a handle: a geodesic disc of the region radius around the click"),
     ("Alt+click", "select the handle under the cursor"),
     ("Ctrl+click", "select the sphere under the cursor (spheres shown)"),
-    ("drag a gizmo", "pose the selected handle (W/E/R: move, rotate, scale)"),
+    ("drag a gizmo", "pose its handle, which becomes the selected one (every free handle has one; "
+                     "W/E/R: move, rotate, scale)"),
     ("brush: left drag", "paint the selected handle's region (Ctrl: erase); a new handle if none"),
     ("density brush: left drag", "paint centre density (Ctrl: erase)"),
     ("brush: wheel over the shape", "brush radius"),
     ("left drag", "rotate the camera"),
-    ("right drag", "pan the camera"),
-    ("wheel", "zoom"),
+    ("right drag, or Shift+left drag off the shape", "pan the camera"),
+    ("wheel, or Ctrl+Shift+left drag off the shape", "zoom"),
+    ("double-click", "set the camera's orbit centre"),
+    ("Shift+wheel", "move the near clipping plane"),
+    ("Ctrl+C / Ctrl+V", "copy / paste the camera (as JSON, through the clipboard)"),
 )
 
 

@@ -823,8 +823,22 @@ class EditorModel:
             raise IRBFError("a point cloud has no surface to cut a part from: Shift+click or "
                             "paint a region instead")
         vertices = part_at(self.graph(), self._rest_point(point))
+        vertices, left_out = self._outside_other_handles(vertices)
         self._record()
-        return self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ")
+        note = f" ({left_out} of them in other handles, left to those)" if left_out else ""
+        k = self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ")
+        self._say(self.status + note)
+        return k
+
+    def _outside_other_handles(self, vertices):
+        """``vertices`` without those another handle holds (a part taken over an anchor made
+        two targets for its vertices, and the constraints fought: 1.4% of the diagonal off),
+        and how many were left out; IRBFError when nothing is left."""
+        held = np.concatenate([h.vertices for h in self.doc.handles]) if self.doc.handles else np.zeros(0, np.int64)
+        free = np.setdiff1d(vertices, held)
+        if free.size == 0:
+            raise IRBFError("every vertex there belongs to a handle already: select that handle instead")
+        return free, int(vertices.size - free.size)
 
     def grow_handle(self, k):
         """Handle k's region and its neighbours (one ring)."""

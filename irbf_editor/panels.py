@@ -36,8 +36,11 @@ def _fixed_window(psim, title, rect):
     x, y, w, h = rect
     psim.SetNextWindowPos((float(x), float(y)), psim.ImGuiCond_Always)
     psim.SetNextWindowSize((float(w), float(h)), psim.ImGuiCond_Always)
+    # NoNavInputs: the arrow keys step the timeline; ImGui's keyboard navigation also took them
+    # and scrolled the panel to its focused section.
     flags = psim.ImGuiWindowFlags_NoMove | psim.ImGuiWindowFlags_NoResize | \
-        psim.ImGuiWindowFlags_NoCollapse | psim.ImGuiWindowFlags_NoTitleBar
+        psim.ImGuiWindowFlags_NoCollapse | psim.ImGuiWindowFlags_NoTitleBar | \
+        psim.ImGuiWindowFlags_NoNavInputs
     psim.Begin(title, True, flags)
 
 

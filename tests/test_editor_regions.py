@@ -51,6 +51,16 @@ def test_whole_part_grow_shrink_and_undo(tmp_path):
     assert documents_equal(m.doc, before)
     with pytest.raises(IRBFError, match="limb"):
         m.add_part_handle(V[np.argmin(np.linalg.norm(V - [0.0, 0.0, 1.45], axis=1))])  # the back
+    # A part taken over an anchored toe leaves the toe to the anchor: one target per vertex.
+    m.delete_handle(k)
+    toe = m.add_handle_at(foot, radius=0.05, anchor=True)
+    toe_vertices = m.handles[toe].vertices
+    k = m.add_part_handle(foot)
+    assert np.intersect1d(m.handles[k].vertices, toe_vertices).size == 0
+    assert np.array_equal(np.union1d(m.handles[k].vertices, toe_vertices), np.union1d(leg, toe_vertices))
+    assert f"{toe_vertices.size} of them in other handles" in m.status
+    with pytest.raises(IRBFError, match="belongs to a handle already"):
+        m.add_part_handle(foot)  # the whole leg is taken
 
 
 def test_a_brush_stroke_paints_a_region_and_is_one_undo_step(model):

@@ -213,6 +213,25 @@ def test_gizmo_modes_translate_rotate_scale(view):
     assert gizmo.get_allow_rotation() and not gizmo.get_allow_scaling()
 
 
+def test_a_brush_hides_the_gizmos_so_a_stroke_only_paints(view):
+    # A stroke over a region's centroid grabbed the handle's gizmo there and dragged it.
+    k = drag_left_prong(view, dx=0.1)
+    m = view.model
+    transform = m.handles[k].transform.copy()
+    assert k in view.gizmos
+    view.run_action("brush_tool")  # the B key
+    ticks(2)
+    assert m.display.tool == "brush" and not view.gizmos
+    m.begin_stroke()
+    m.paint(m.posed[m.handles[k].vertices].mean(axis=0))
+    m.end_stroke()
+    ticks(5)
+    assert np.array_equal(m.handles[k].transform, transform) and view.dragging is None
+    view.run_action("brush_tool")
+    ticks(2)
+    assert m.display.tool == "select" and k in view.gizmos
+
+
 def test_every_panel_section_draws_without_error(view):
     drag_left_prong(view, dx=0.1)
     view.expand_all = True
