@@ -78,6 +78,10 @@ def section(view, title, default_open=True):
     return psim.CollapsingHeader(title, psim.ImGuiTreeNodeFlags_DefaultOpen if default_open else 0)
 
 
+#: Text lines kept for the status, an error and the save / restore prompts (more scrolls).
+STATUS_LINES = 4
+
+
 def main_panel(view):
     import polyscope.imgui as psim
 
@@ -86,7 +90,12 @@ def main_panel(view):
     if view.model.mesh_path:
         psim.SameLine()
         psim.TextDisabled(Path(view.model.mesh_path).name)
+    # A block of fixed height: a status of two lines, an error with its button or a prompt
+    # moved every control below it, and a click aimed from the last frame hit another.
+    height = STATUS_LINES * psim.GetTextLineHeightWithSpacing()
+    psim.BeginChild("status", (0.0, float(height)), 0, psim.ImGuiWindowFlags_NoNavInputs)
     status_lines(view)
+    psim.EndChild()
     if section(view, "File"):
         file_section(view)
     if section(view, "Handles"):

@@ -232,6 +232,27 @@ def test_a_brush_hides_the_gizmos_so_a_stroke_only_paints(view):
     assert m.display.tool == "select" and k in view.gizmos
 
 
+def test_the_panel_below_the_status_stays_put_whatever_the_status_says(view):
+    # A two-line status or an error with its button moved every control below it.
+    m = view.model
+    pictures = []
+    for say in ("ready", "ready: Euclidean distance, 150 centres, 1021 spheres, and more words to "
+                "wrap it over two lines of the panel", None):
+        if say is None:
+            m.report_error("a long error that takes a line or two of the panel, with a dismiss "
+                           "button under it")
+        else:
+            m.dismiss_error()
+            m.note(say)
+        ticks(2)
+        image = ps.screenshot_to_buffer(transparent_bg=False, include_UI=True)
+        pictures.append(image[:, : view.layout.panel[2]].astype(int))
+    top = int(view.layout.panel[1] + 40 + panels.STATUS_LINES * 22)  # below the status block
+    for other in pictures[1:]:
+        changed = np.any(np.abs(other[top:] - pictures[0][top:]) > 30, axis=2)
+        assert changed.mean() < 0.002, changed.mean()
+
+
 def test_every_panel_section_draws_without_error(view):
     drag_left_prong(view, dx=0.1)
     view.expand_all = True
