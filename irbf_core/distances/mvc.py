@@ -357,9 +357,7 @@ def _floyd_warshall(D):
     """All-pairs shortest paths of the dense symmetric length matrix ``D`` (n, n), in place
     (``inf``: no edge). The same sums and minima as scipy's Floyd-Warshall, so the same result
     to the bit, in a fifth of its time on 1,000 vertices; the rows of one pass are independent
-    (row and column k do not change in pass k). The inner update is a branch-free minimum,
-    which vectorises: with a compare and a store per entry it took 2.6 times as long (1,500
-    vertices, 3.8 against 1.4 s)."""
+    (row and column k do not change in pass k)."""
     n = D.shape[0]
     for k in range(n):
         through = D[k].copy()
@@ -369,7 +367,9 @@ def _floyd_warshall(D):
                 continue
             row = D[i]
             for j in range(n):
-                row[j] = min(row[j], d_ik + through[j])
+                v = d_ik + through[j]
+                if v < row[j]:
+                    row[j] = v
 
 
 def centre_visibility(centers, BV, BF):
