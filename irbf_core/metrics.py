@@ -66,8 +66,8 @@ class VertexStretch:
     """Per-vertex distortion for display: the largest stretch of the edges at each vertex.
 
     Built once per mesh (edges and their rest lengths); calling it on posed positions is one
-    compiled pass over the edges, cheap enough for every frame of a drag (0.3 ms for the
-    armadillo's 130k edges, where gathering and reducing them in numpy took 11 ms).
+    compiled pass over the edges, cheap enough for every frame of a drag (about 1 ms for the
+    armadillo's 130k edges, where gathering and reducing them in numpy took 11-19 ms).
 
     Parameters
     ----------
