@@ -36,11 +36,8 @@ def _fixed_window(psim, title, rect):
     x, y, w, h = rect
     psim.SetNextWindowPos((float(x), float(y)), psim.ImGuiCond_Always)
     psim.SetNextWindowSize((float(w), float(h)), psim.ImGuiCond_Always)
-    # NoNavInputs: the arrow keys step the timeline; ImGui's keyboard navigation also took them
-    # and scrolled the panel to its focused section.
     flags = psim.ImGuiWindowFlags_NoMove | psim.ImGuiWindowFlags_NoResize | \
-        psim.ImGuiWindowFlags_NoCollapse | psim.ImGuiWindowFlags_NoTitleBar | \
-        psim.ImGuiWindowFlags_NoNavInputs
+        psim.ImGuiWindowFlags_NoCollapse | psim.ImGuiWindowFlags_NoTitleBar
     psim.Begin(title, True, flags)
 
 
@@ -93,7 +90,7 @@ def main_panel(view):
     # A block of fixed height: a status of two lines, an error with its button or a prompt
     # moved every control below it, and a click aimed from the last frame hit another.
     height = STATUS_LINES * psim.GetTextLineHeightWithSpacing()
-    psim.BeginChild("status", (0.0, float(height)), 0, psim.ImGuiWindowFlags_NoNavInputs)
+    psim.BeginChild("status", (0.0, float(height)))
     status_lines(view)
     psim.EndChild()
     if section(view, "File"):
