@@ -811,9 +811,12 @@ class EditorModel:
         self._require_mesh()
         rest = self._rest_point(point)
         r = self.region_radius(rest) if radius is None else float(radius)
-        vertices = geodesic_disc(self.graph(), rest, r)
+        vertices, left_out = self._outside_other_handles(geodesic_disc(self.graph(), rest, r))
         self._record()
-        return self._append_handle(self._new_handle(vertices, anchor))
+        k = self._append_handle(self._new_handle(vertices, anchor))
+        if left_out:
+            self._say(self.status + f" ({left_out} of the patch's in other handles, left to those)")
+        return k
 
     def add_part_handle(self, point, anchor=False):
         """A handle of the whole part (limb, tail, head) under ``point``: cut where it is
@@ -825,7 +828,7 @@ class EditorModel:
         vertices = part_at(self.graph(), self._rest_point(point))
         vertices, left_out = self._outside_other_handles(vertices)
         self._record()
-        note = f" ({left_out} of them in other handles, left to those)" if left_out else ""
+        note = f" ({left_out} of the part's in other handles, left to those)" if left_out else ""
         k = self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ")
         self._say(self.status + note)
         return k
@@ -837,7 +840,7 @@ class EditorModel:
         held = np.concatenate([h.vertices for h in self.doc.handles]) if self.doc.handles else np.zeros(0, np.int64)
         free = np.setdiff1d(vertices, held)
         if free.size == 0:
-            raise IRBFError("every vertex there belongs to a handle already: select that handle instead")
+            raise IRBFError("every vertex there belongs to a handle already: Alt+click selects it")
         return free, int(vertices.size - free.size)
 
     def grow_handle(self, k):

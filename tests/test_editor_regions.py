@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from editor_helpers import fork_file
 
-from irbf_core import IRBFError, IRBFParams, creature, save_mesh
+from irbf_core import IRBFError, IRBFParams, creature, geodesic_disc, save_mesh
 from irbf_editor import EditorModel
 from irbf_editor.document import documents_equal
 
@@ -25,6 +25,16 @@ def test_a_click_takes_a_geodesic_disc_that_stays_on_its_prong(model):
     assert np.all(V[region, 0] > 0)  # the other prong is 0.02 away in space, far on the surface
     euclid = np.flatnonzero(np.linalg.norm(V - point, axis=1) <= 0.1)
     assert np.any(V[euclid, 0] < 0)  # (a Euclidean ball would have crossed the gap)
+    # A click inside that handle adds nothing: its vertices have a target already.
+    with pytest.raises(IRBFError, match="belongs to a handle already"):
+        model.add_handle_at(point, radius=0.02)
+    # a wider click over it takes the rest of its disc and leaves the first handle's vertices
+    k3 = model.add_handle_at(point, radius=0.2)
+    assert np.intersect1d(model.handles[k3].vertices, region).size == 0
+    assert np.all(np.isin(geodesic_disc(model.graph(), point, 0.2), np.r_[region, model.handles[k3].vertices]))
+    assert "in other handles, left to those" in model.status
+    model.delete_handle(k3)
+    model.delete_handle(k)
     k2 = model.add_handle_at(point)  # the default radius
     assert model.handles[k2].vertices.size >= 5 and "added" in model.status
 
@@ -58,7 +68,7 @@ def test_whole_part_grow_shrink_and_undo(tmp_path):
     k = m.add_part_handle(foot)
     assert np.intersect1d(m.handles[k].vertices, toe_vertices).size == 0
     assert np.array_equal(np.union1d(m.handles[k].vertices, toe_vertices), np.union1d(leg, toe_vertices))
-    assert f"{toe_vertices.size} of them in other handles" in m.status
+    assert f"{toe_vertices.size} of the part's in other handles" in m.status
     with pytest.raises(IRBFError, match="belongs to a handle already"):
         m.add_part_handle(foot)  # the whole leg is taken
 
