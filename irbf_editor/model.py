@@ -889,13 +889,16 @@ class EditorModel:
             self.doc.density[disc] = 1.0 if erase else self.display.density_value
             self.version += 1
             return
+        k = -1 if self._stroke_new_handle else self.doc.selected_handle
+        others = [g.vertices for j, g in enumerate(self.doc.handles) if j != k]
+        if others and not erase:  # other handles' vertices stay theirs: one target per vertex
+            disc = np.setdiff1d(disc, np.concatenate(others))
         if self._stroke_new_handle:
-            if erase:
+            if erase or disc.size == 0:
                 return
             self._append_handle(self._new_handle(disc))
             self._stroke_new_handle = False
             return
-        k = self.doc.selected_handle
         h = self.doc.handles[k]
         region = np.setdiff1d(h.vertices, disc) if erase else np.union1d(h.vertices, disc)
         h.vertices = region.astype(np.int64)

@@ -98,6 +98,15 @@ def test_a_brush_stroke_paints_a_region_and_is_one_undo_step(model):
         model.paint(p, erase=True)
     model.end_stroke()
     assert model.handles == []
+    # painting over another handle leaves its vertices to it
+    model.undo()
+    anchor = model.add_handle_at(path[3], radius=0.1, anchor=True)
+    model.select_handle(0)
+    model.begin_stroke("region")
+    for p in path:
+        model.paint(p)
+    model.end_stroke()
+    assert np.intersect1d(model.handles[0].vertices, model.handles[anchor].vertices).size == 0
 
 
 def test_painted_density_drives_adaptive_centres(model):
