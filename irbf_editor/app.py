@@ -126,18 +126,6 @@ def scaled_matrix(G, s):
     return G
 
 
-def held_modifiers():
-    """(ctrl, shift, alt) held for a key or click of this frame: down, or released in this
-    frame. X11 can deliver a quick chord's modifier release in the frame of the key's press
-    (ImGui then saw Ctrl+Z as Z: 3 of 40 taps lost at 9 frames a second)."""
-    import polyscope.imgui as psim
-
-    io = psim.GetIO()
-    return (io.KeyCtrl or psim.IsKeyReleased(psim.ImGuiMod_Ctrl),
-            io.KeyShift or psim.IsKeyReleased(psim.ImGuiMod_Shift),
-            io.KeyAlt or psim.IsKeyReleased(psim.ImGuiMod_Alt))
-
-
 def first_sphere_hit(origin, direction, centers, radii):
     """Index of the first sphere (centres (nb, 3), radii (nb,)) that the ray ``origin +
     t direction``, t >= 0, enters, or -1 (a ray starting inside a sphere meets it at once)."""
@@ -608,12 +596,12 @@ class EditorView:
         click is ImGui's queued event of this frame, so a quick tap is not lost."""
         import polyscope.imgui as psim
 
+        io = psim.GetIO()
         if not psim.IsMouseClicked(0) or self.over_panels():
             return
-        ctrl, shift, alt = held_modifiers()
-        if not (shift or alt or ctrl):
+        if not (io.KeyShift or io.KeyAlt or io.KeyCtrl):
             return
-        if ctrl and not (shift or alt):
+        if io.KeyCtrl and not (io.KeyShift or io.KeyAlt):
             b = self.select_sphere_at(psim.GetMousePos())
             log.debug("ctrl+click at %s: sphere %d", psim.GetMousePos(), b)
             return
@@ -622,9 +610,9 @@ class EditorView:
         if hit is None:
             return
         name, position, index = hit
-        if shift and name == "shape":
+        if io.KeyShift and name == "shape":
             self.add_handle_at(position)
-        elif alt and name == "shape":
+        elif io.KeyAlt and name == "shape":
             self.select_handle_at(position)
 
     def select_sphere_at(self, screen_xy):
@@ -695,9 +683,8 @@ class EditorView:
         io = psim.GetIO()
         if io.WantCaptureKeyboard:
             return
-        held = held_modifiers()
         for b in KEY_BINDINGS:
-            if chord_matches(b, *held) and \
+            if chord_matches(b, io.KeyCtrl, io.KeyShift, io.KeyAlt) and \
                     psim.IsKeyPressed(getattr(psim, f"ImGuiKey_{b.key}"), False):
                 panels.try_command(self.model, self.run_action, b.action)
                 return

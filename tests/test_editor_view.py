@@ -174,27 +174,6 @@ def test_a_tiny_or_huge_shape_has_gizmos_that_drag_it(egl, tmp_path, size):
     assert np.allclose(m.posed[tip, 0] - m.V[tip, 0], 0.3 * size, rtol=0.05)
 
 
-def test_a_chord_whose_modifier_is_released_in_the_frame_of_its_key_counts(view):
-    # X11 can deliver a quick Ctrl+Z's Ctrl release in the frame of the Z press; ImGui then saw
-    # Z alone and the undo was lost (3 of 40 taps at 9 frames a second in a real window).
-    import polyscope.imgui as psim
-
-    m = view.model
-    m.add_handle(m.V[np.argmin(m.V[:, 2])], 0.2, anchor=True)
-    ticks(2)
-    io = psim.GetIO()
-    io.AddKeyEvent(psim.ImGuiMod_Ctrl, True)
-    io.AddKeyEvent(psim.ImGuiKey_LeftCtrl, True)
-    ticks(1)
-    io.AddKeyEvent(psim.ImGuiKey_Z, True)  # one frame: Z down, Ctrl up
-    io.AddKeyEvent(psim.ImGuiMod_Ctrl, False)
-    io.AddKeyEvent(psim.ImGuiKey_LeftCtrl, False)
-    ticks(1)
-    io.AddKeyEvent(psim.ImGuiKey_Z, False)
-    ticks(2)
-    assert m.status.startswith("undone: added") and not m.handles
-
-
 def test_first_sphere_hit_is_the_nearest_entry_along_the_ray():
     from irbf_editor.app import first_sphere_hit
 
