@@ -101,7 +101,6 @@ def plane_view(model):
     return -R[2], R[1]
 
 
-
 #: Shapes whose size lies outside this range are drawn scaled by a power of ten: ImGuizmo (the
 #: gizmos) draws nothing for a scene of 1e-5 across (it compares lengths with absolute
 #: tolerances); Polyscope itself draws any size.
@@ -135,9 +134,9 @@ def first_sphere_hit(origin, direction, centers, radii):
     along = oc @ d
     miss2 = np.einsum("ij,ij->i", oc, oc) - along ** 2
     r2 = np.asarray(radii, dtype=np.float64) ** 2
-    hit = miss2 <= r2
-    entry = along - np.sqrt(np.maximum(r2 - miss2, 0.0))
-    hit &= along + np.sqrt(np.maximum(r2 - miss2, 0.0)) >= 0  # not wholly behind the camera
+    half = np.sqrt(np.maximum(r2 - miss2, 0.0))  # half the chord
+    hit = (miss2 <= r2) & (along + half >= 0)  # and not wholly behind the camera
+    entry = along - half
     if not hit.any():
         return -1
     entry = np.where(hit, np.maximum(entry, 0.0), np.inf)
@@ -304,14 +303,15 @@ class EditorView:
                 if h.anchor or painting:
                     continue
                 g = ps.add_transformation_gizmo(f"handle {k}")
-                g.set_transform(scaled_matrix(h.gizmo_matrix(), self.scale))
+                M = scaled_matrix(h.gizmo_matrix(), self.scale)
+                g.set_transform(M)
                 g.set_allow_translation(mode == "translate")
                 g.set_allow_rotation(mode == "rotate")
                 g.set_allow_scaling(mode == "scale")
                 g.set_allow_nonuniform_scaling(mode == "scale")
                 g.set_interact_in_local_space(m.display.gizmo_space == "local")
                 g.set_enabled(True)
-                self.gizmos[k] = (g, scaled_matrix(h.gizmo_matrix(), self.scale))
+                self.gizmos[k] = (g, M)
             self._gizmo_layout = layout
             return
         for k, (g, last) in self.gizmos.items():
@@ -805,7 +805,6 @@ def build(argv=None, backend=None):
             else:
                 ps.set_allow_headless_backends(True)
                 ps.init(backend)
-    ps.set_program_name("irbf-editor")
     ps.set_build_default_gui_panels(False)
     ps.set_ground_plane_mode("shadow_only")
     view = EditorView(model)

@@ -23,7 +23,6 @@ def heat_colors(values, lo, hi):
     return np.column_stack([np.interp(u, HEAT_STOPS[:, 0], HEAT_STOPS[:, c]) for c in (1, 2, 3)])
 
 
-
 BASE_COLOR = np.array([0.85, 0.78, 0.62])
 #: Attached objects (eyes, clothes, a copy) that ride along: a cool grey-blue.
 ATTACHED_COLOR = np.array([0.55, 0.62, 0.72])

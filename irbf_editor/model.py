@@ -499,11 +499,15 @@ class EditorModel:
                 h.transform[:3, 3] = shift
         return h
 
-    def _append_handle(self, h, what=""):
+    def _append_handle(self, h, what="", left_out=0, region="region"):
+        """Add handle ``h`` and select it; the status names ``what`` it took and how many
+        vertices of its ``region`` were ``left_out`` to other handles."""
         self.doc.handles.append(h)
         self.doc.selected_handle = len(self.doc.handles) - 1
         self._changed()
-        self._say(f"added {h.name}: {what}{h.vertices.size} vertices" + (" (anchor)" if h.anchor else ""))
+        note = f" ({left_out} of the {region}'s in other handles, left to those)" if left_out else ""
+        self._say(f"added {h.name}: {what}{h.vertices.size} vertices" + (" (anchor)" if h.anchor else "")
+                  + note)
         return self.doc.selected_handle
 
     def add_handle(self, point, radius, anchor=False):
@@ -813,10 +817,7 @@ class EditorModel:
         r = self.region_radius(rest) if radius is None else float(radius)
         vertices, left_out = self._outside_other_handles(geodesic_disc(self.graph(), rest, r))
         self._record()
-        k = self._append_handle(self._new_handle(vertices, anchor))
-        if left_out:
-            self._say(self.status + f" ({left_out} of the patch's in other handles, left to those)")
-        return k
+        return self._append_handle(self._new_handle(vertices, anchor), left_out=left_out, region="patch")
 
     def add_part_handle(self, point, anchor=False):
         """A handle of the whole part (limb, tail, head) under ``point``: cut where it is
@@ -828,20 +829,22 @@ class EditorModel:
         vertices = part_at(self.graph(), self._rest_point(point))
         vertices, left_out = self._outside_other_handles(vertices)
         self._record()
-        note = f" ({left_out} of the part's in other handles, left to those)" if left_out else ""
-        k = self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ")
-        self._say(self.status + note)
-        return k
+        return self._append_handle(self._new_handle(vertices, anchor), "the part under the cursor, ",
+                                   left_out=left_out, region="part")
 
     def _outside_other_handles(self, vertices):
         """``vertices`` without those another handle holds (a part taken over an anchor made
         two targets for its vertices, and the constraints fought: 1.4% of the diagonal off),
         and how many were left out; IRBFError when nothing is left."""
-        held = np.concatenate([h.vertices for h in self.doc.handles]) if self.doc.handles else np.zeros(0, np.int64)
-        free = np.setdiff1d(vertices, held)
+        free = np.setdiff1d(vertices, self._held_by_others())
         if free.size == 0:
             raise IRBFError("every vertex there belongs to a handle already: Alt+click selects it")
         return free, int(vertices.size - free.size)
+
+    def _held_by_others(self, k=-1):
+        """The vertices (j,) of every handle but handle ``k``."""
+        others = [h.vertices for j, h in enumerate(self.doc.handles) if j != k]
+        return np.concatenate(others) if others else np.zeros(0, np.int64)
 
     def grow_handle(self, k):
         """Handle k's region and its neighbours (one ring)."""
@@ -890,9 +893,8 @@ class EditorModel:
             self.version += 1
             return
         k = -1 if self._stroke_new_handle else self.doc.selected_handle
-        others = [g.vertices for j, g in enumerate(self.doc.handles) if j != k]
-        if others and not erase:  # other handles' vertices stay theirs: one target per vertex
-            disc = np.setdiff1d(disc, np.concatenate(others))
+        if not erase:  # other handles' vertices stay theirs: one target per vertex
+            disc = np.setdiff1d(disc, self._held_by_others(k))
         if self._stroke_new_handle:
             if erase or disc.size == 0:
                 return

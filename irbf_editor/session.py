@@ -107,8 +107,11 @@ def _handle_from_dict(item, k, n_vertices, V, where, version=SESSION_VERSION):
                         uid=_integer(item, "uid", k + 1, label), mirror=mirror)
 
 
-def _check_mirrors(handles, where):
+def _check_links(handles, where):
+    """Each handle's uid its own, and each mirror link to another handle of the list."""
     uids = {h.uid for h in handles}
+    if len(uids) != len(handles):
+        raise IRBFError(f"{where}: two handles share a uid")
     for k, h in enumerate(handles):
         if h.mirror is not None and (h.mirror not in uids or h.mirror == h.uid):
             raise IRBFError(f"{where}: handle {k}'s mirror {h.mirror} is not another handle")
@@ -162,9 +165,7 @@ def document_from_dict(data, V, where):
     version = _integer(data, "version", SESSION_VERSION, where)
     handles = [_handle_from_dict(item, k, n, V, where, version)
                for k, item in enumerate(_container(data, "handles", list, where))]
-    if len({h.uid for h in handles}) != len(handles):
-        raise IRBFError(f"{where}: two handles share a uid")
-    _check_mirrors(handles, where)
+    _check_links(handles, where)
     keys = []
     for j, item in enumerate(_container(data, "keys", list, where)):
         try:
@@ -184,9 +185,7 @@ def document_from_dict(data, V, where):
             raise IRBFError(f"{label} must be a list of handles")
         poses[str(name)] = [_handle_from_dict(item, k, n, V, label, version)
                             for k, item in enumerate(items)]
-        if len({h.uid for h in poses[str(name)]}) != len(poses[str(name)]):
-            raise IRBFError(f"{label}: two handles share a uid")
-        _check_mirrors(poses[str(name)], label)
+        _check_links(poses[str(name)], label)
     symmetry = data.get("symmetry")
     if symmetry is not None:
         try:
@@ -272,13 +271,7 @@ def read_session_object(path):
     named = data.get("mesh")
     if not isinstance(named, str) or not named:
         raise IRBFError(f"{path}: the session names no mesh file ('mesh' is {json.dumps(named)})")
-    from irbf_core import load_object
-
-    mesh = session_mesh_path(path, named, data.get("mesh_sha256"))
-    try:
-        obj = load_object(mesh)
-    except IRBFError as exc:
-        raise IRBFError(f"{path}: its mesh {exc}") from None
+    mesh, obj = session_mesh(path, named, data.get("mesh_sha256"))
     if data.get("mesh_sha256") and data["mesh_sha256"] != mesh_hash(obj.points, obj.faces):
         raise IRBFError(f"{path}: its mesh {mesh} changed since the session was saved "
                         "(content hash differs)")
@@ -292,27 +285,29 @@ def read_session_object(path):
     return str(mesh), obj, doc, pending
 
 
-def session_mesh_path(path, named, sha256=None):
+def session_mesh(path, named, sha256=None):
     """The mesh a session at ``path`` names (``named``: absolute, or relative to the session's
-    folder). When that file is gone, a file of the same name beside the session whose content
-    hash is the saved one (a project folder moved or shared with its mesh) stands in."""
+    folder), read: ``(mesh_path, PoseObject)``. When that file is gone, a file of the same
+    name beside the session whose content hash is the saved one (a project folder moved or
+    shared with its mesh) stands in. IRBFError naming the session when neither reads."""
+    from irbf_core import load_object
+
     mesh = Path(named)
     if not mesh.is_absolute():
         mesh = Path(path).parent / mesh
-    if mesh.exists() or not sha256:
-        return mesh
     beside = Path(path).parent / mesh.name
-    if beside.is_file():
-        from irbf_core import load_object
-
+    if not mesh.exists() and sha256 and beside.is_file():
         try:
             obj = load_object(beside)
         except IRBFError:
-            return mesh
-        if mesh_hash(obj.points, obj.faces) == sha256:
+            obj = None
+        if obj is not None and mesh_hash(obj.points, obj.faces) == sha256:
             log.info("%s: its mesh %s is gone; using %s beside it (the same content)", path, mesh, beside)
-            return beside
-    return mesh
+            return beside, obj
+    try:
+        return mesh, load_object(mesh)
+    except IRBFError as exc:
+        raise IRBFError(f"{path}: its mesh {exc}") from None
 
 
 def is_session_file(path):
